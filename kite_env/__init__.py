@@ -1,0 +1,1 @@
+from kite_env._config import configs_dir

@@ -1,0 +1,603 @@
+"""Hydrodynamic coefficient tables and their response surfaces (DESIGN.md section 6).
+
+The thesis's "coefficient navigator", made real:
+
+* :class:`CoefficientTable`: the six coefficients ``[CD, CL, CSF, Croll, Cpitch, Cyaw]`` over the
+  five condition parameters ``(alpha, beta, speed, yaw_rate, rudder)``, read from a CSV whose
+  ``#`` header is TOML (provenance, frame, force axes, rudder input, moment reference).
+  Tables given in another analysis frame (the thesis's: body axes rotated 180 deg about y, i.e.
+  x aft, z up) or with body-axis forces are converted to the body frame on load.
+* :func:`fit_response_surface`: a Legendre basis on inputs scaled to [-1, 1], the order of each
+  input (0..3) chosen greedily by leave-one-out error (PRESS, from one QR per candidate), parity
+  for symmetric kites (CD, CL, Cpitch even and CSF, Croll, Cyaw odd in beta, yaw rate and rudder
+  jointly). The yaw rate enters as ``r b / (2 V)``.
+* :class:`ResponseSurface`: the stored fit as one dense coefficient tensor over the per-input
+  orders (zeros where parity or selection dropped a term), evaluated by :func:`surface_eval_t`:
+  the Legendre values multiplied out once into basis weights shared by all six coefficients,
+  then six dot products. Inputs outside the envelope are clamped and the clamp is reported.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import io
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+COEFFICIENTS = ("CD", "CL", "CSF", "Croll", "Cpitch", "Cyaw")
+CONDITIONS = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_rad_s", "rudder_rad")
+FIT_VARIABLES = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_hat", "rudder_rad")
+# Parity of each coefficient in (beta, yaw rate, rudder) jointly for a symmetric kite.
+ODD_COEFFICIENTS = (False, False, True, True, False, True)
+# Axis signs of supported analysis frames relative to the body frame (x fwd, y stbd, z down).
+FRAMES = {"body_frd": (1.0, 1.0, 1.0), "geometry_rot_y180": (-1.0, 1.0, -1.0)}
+FORCE_AXES = ("wind", "body")
+RUDDER_INPUTS = ("deflection", "angle_of_attack")
+MAX_ORDER = 3
+
+_JIT = {"cache": True, "nogil": True}
+
+
+# --- tables ------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CoefficientTable:
+    """Coefficients ``outputs (N, 6)`` at conditions ``inputs (N, 5)`` with their metadata."""
+
+    inputs: np.ndarray
+    outputs: np.ndarray
+    frame: str = "body_frd"
+    force_axes: str = "wind"
+    rudder_input: str = "deflection"
+    moment_reference_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        inp = np.asarray(self.inputs, dtype=float)
+        out = np.asarray(self.outputs, dtype=float)
+        if inp.ndim != 2 or inp.shape[1] != 5:
+            raise ValueError(f"table.inputs: expected shape (N, 5) {CONDITIONS}, got {inp.shape}")
+        if out.shape != (inp.shape[0], 6):
+            raise ValueError(f"table.outputs: expected shape ({inp.shape[0]}, 6) {COEFFICIENTS}, got {out.shape}")
+        for name, arr, cols in (("inputs", inp, CONDITIONS), ("outputs", out, COEFFICIENTS)):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                row, col = np.argwhere(bad)[0]
+                raise ValueError(f"table.{name}: {int(bad.sum())} non-finite entries, first at row "
+                                 f"{row} column {cols[col]!r}; every entry must be finite")
+        if np.any(inp[:, 2] <= 0.0):
+            raise ValueError("table.inputs: speed_m_s must be in (0, inf) on every row")
+        if self.frame not in FRAMES:
+            raise ValueError(f"table.frame: {self.frame!r} is not one of {list(FRAMES)}")
+        if self.force_axes not in FORCE_AXES:
+            raise ValueError(f"table.force_axes: {self.force_axes!r} is not one of {list(FORCE_AXES)}")
+        if self.rudder_input not in RUDDER_INPUTS:
+            raise ValueError(f"table.rudder_input: {self.rudder_input!r} is not one of {list(RUDDER_INPUTS)}")
+        inp.setflags(write=False)
+        out.setflags(write=False)
+        object.__setattr__(self, "inputs", inp)
+        object.__setattr__(self, "outputs", out)
+        object.__setattr__(self, "moment_reference_m", tuple(float(v) for v in self.moment_reference_m))
+
+    # file format: '#' lines are a TOML header, then a CSV with named columns
+    @classmethod
+    def read_csv(cls, path: str | Path) -> CoefficientTable:
+        text = Path(path).read_text()
+        header_lines = [ln[1:].strip() for ln in text.splitlines() if ln.startswith("#")]
+        try:
+            header = tomllib.loads("\n".join(header_lines))
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{path}: the '#' header is not valid TOML: {e}") from e
+        body = "\n".join(ln for ln in text.splitlines() if ln and not ln.startswith("#"))
+        names = body.splitlines()[0].split(",")
+        missing = [c for c in CONDITIONS if c not in names]
+        if header.get("force_axes", "wind") == "body":
+            wanted = ("CX", "CY", "CZ", "Croll", "Cpitch", "Cyaw")
+        else:
+            wanted = COEFFICIENTS
+        missing += [c for c in wanted if c not in names]
+        if missing:
+            raise ValueError(f"{path}: missing columns {missing}")
+        data = np.loadtxt(io.StringIO(body), delimiter=",", skiprows=1, ndmin=2)
+        col = {n: i for i, n in enumerate(names)}
+        return cls(
+            inputs=data[:, [col[c] for c in CONDITIONS]],
+            outputs=data[:, [col[c] for c in wanted]],
+            frame=header.get("frame", "body_frd"),
+            force_axes=header.get("force_axes", "wind"),
+            rudder_input=header.get("rudder_input", "deflection"),
+            moment_reference_m=tuple(header.get("moment_reference_m", (0.0, 0.0, 0.0))),
+            provenance=header.get("provenance", {}),
+        )
+
+    def write_csv(self, path: str | Path) -> None:
+        prov = "\n".join(f"# {k} = {_toml_value(v)}" for k, v in self.provenance.items())
+        out_names = ("CX", "CY", "CZ", "Croll", "Cpitch", "Cyaw") if self.force_axes == "body" else COEFFICIENTS
+        lines = [
+            "## kite_env hydrodynamic coefficient table; the '#' lines are a TOML header",
+            "## units: angles rad, speed m/s, yaw rate rad/s; coefficients per qbar S (forces), "
+            "qbar S b (roll, yaw), qbar S c (pitch)",
+            f'# frame = "{self.frame}"',
+            f'# force_axes = "{self.force_axes}"',
+            f'# rudder_input = "{self.rudder_input}"',
+            f"# moment_reference_m = {list(self.moment_reference_m)}",
+            "# [provenance]",
+            prov,
+            ",".join(CONDITIONS + out_names),
+        ]
+        rows = np.column_stack([self.inputs, self.outputs])
+        buf = io.StringIO()
+        np.savetxt(buf, rows, delimiter=",", fmt="%.9g")
+        Path(path).write_text("\n".join(ln for ln in lines if ln) + "\n" + buf.getvalue())
+
+    def to_body_frame(self) -> CoefficientTable:
+        """The same table in the body frame with wind-axis forces (what the fit takes)."""
+        sx, sy, sz = FRAMES[self.frame]
+        inp = self.inputs.copy()
+        inp[:, 3] *= sz          # yaw rate about the table's z axis
+        inp[:, 4] *= sz          # rudder deflection about its hinge, along z
+        out = self.outputs.copy()
+        out[:, 3] *= sx
+        out[:, 4] *= sy
+        out[:, 5] *= sz
+        if self.force_axes == "body":
+            f_body = out[:, 0:3] * np.array([sx, sy, sz])
+            out[:, 0:3] = _body_to_wind(f_body, inp[:, 0], inp[:, 1])
+        else:
+            out[:, 2] *= sy
+        ref = tuple(np.array(self.moment_reference_m) * np.array([sx, sy, sz]))
+        return CoefficientTable(inp, out, "body_frd", "wind", self.rudder_input, ref, dict(self.provenance))
+
+    def from_body_frame(self, frame: str, force_axes: str) -> CoefficientTable:
+        """Express a body-frame, wind-axis table in another frame and force axes."""
+        if self.frame != "body_frd" or self.force_axes != "wind":
+            raise ValueError("from_body_frame: the table must be in frame body_frd with wind force axes")
+        if frame not in FRAMES:
+            raise ValueError(f"frame: {frame!r} is not one of {list(FRAMES)}")
+        sx, sy, sz = FRAMES[frame]
+        inp = self.inputs.copy()
+        inp[:, 3] *= sz
+        inp[:, 4] *= sz
+        out = self.outputs.copy()
+        out[:, 3] *= sx
+        out[:, 4] *= sy
+        out[:, 5] *= sz
+        if force_axes == "body":
+            out[:, 0:3] = _wind_to_body(out[:, 0:3], self.inputs[:, 0], self.inputs[:, 1]) * np.array([sx, sy, sz])
+        else:
+            out[:, 2] *= sy
+        ref = tuple(np.array(self.moment_reference_m) * np.array([sx, sy, sz]))
+        return CoefficientTable(inp, out, frame, force_axes, self.rudder_input, ref, dict(self.provenance))
+
+    def sha256(self) -> str:
+        h = hashlib.sha256()
+        h.update(np.ascontiguousarray(self.inputs).tobytes())
+        h.update(np.ascontiguousarray(self.outputs).tobytes())
+        h.update(f"{self.frame}|{self.force_axes}|{self.rudder_input}|{self.moment_reference_m}".encode())
+        return h.hexdigest()
+
+
+def _toml_value(v) -> str:
+    """A TOML literal of a str, number, bool, list or dict (inline table)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to a TOML header")
+
+
+def wind_to_body_matrix(alpha, beta) -> np.ndarray:
+    """``C_wb``: wind-axis components to body-axis components, shape (..., 3, 3)."""
+    alpha, beta = np.broadcast_arrays(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float))
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    z = np.zeros_like(ca)
+    return np.stack([
+        np.stack([ca * cb, -ca * sb, -sa], -1),
+        np.stack([sb, cb, z], -1),
+        np.stack([sa * cb, -sa * sb, ca], -1),
+    ], -2)
+
+
+def _wind_to_body(cd_cl_csf, alpha, beta):
+    """``[CD, CL, CSF]`` to body-axis force coefficients ``[CX, CY, CZ]``."""
+    w = np.stack([-cd_cl_csf[:, 0], cd_cl_csf[:, 2], -cd_cl_csf[:, 1]], -1)
+    return np.einsum("nij,nj->ni", wind_to_body_matrix(alpha, beta), w)
+
+
+def _body_to_wind(cxyz, alpha, beta):
+    w = np.einsum("nji,nj->ni", wind_to_body_matrix(alpha, beta), cxyz)
+    return np.stack([-w[:, 0], -w[:, 2], w[:, 1]], -1)
+
+
+# --- Legendre response surface -----------------------------------------------------------------
+
+def legendre_values(s: np.ndarray, order: int = MAX_ORDER) -> np.ndarray:
+    """``P_0..P_order`` at ``s`` in [-1, 1], shape ``s.shape + (order + 1,)``."""
+    s = np.asarray(s, dtype=float)
+    out = [np.ones_like(s), s]
+    for n in range(1, order):
+        out.append(((2 * n + 1) * s * out[n] - n * out[n - 1]) / (n + 1))
+    return np.stack(out[: order + 1], -1)
+
+
+def fit_inputs(inputs: np.ndarray, span_m: float) -> np.ndarray:
+    """Table conditions to fit variables: the yaw rate made dimensionless, ``r b / (2 V)``."""
+    x = np.array(inputs, dtype=float)
+    x[:, 3] = inputs[:, 3] * span_m / (2.0 * inputs[:, 2])
+    return x
+
+
+def _multi_indices(orders, odd: bool | None) -> list[tuple[int, ...]]:
+    """Tensor-product indices up to ``orders``; with parity, only the even/odd ones."""
+    out = []
+    for m in itertools.product(*(range(o + 1) for o in orders)):
+        if odd is None or ((m[1] + m[3] + m[4]) % 2 == 1) == odd:
+            out.append(m)
+    return out
+
+
+def _basis(lv: np.ndarray, indices) -> np.ndarray:
+    """Design matrix ``(N, n_terms)`` from per-variable Legendre values ``lv (5, N, 4)``."""
+    if not indices:
+        return np.zeros((lv.shape[1], 0))
+    idx = np.array(indices)                                   # (n_terms, 5)
+    # advanced indices split by a slice come first: (5, n_terms, N)
+    return np.prod(lv[np.arange(5)[:, None], :, idx.T], axis=0).T
+
+
+def _press(a: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
+    """Leave-one-out sum of squares ``sum (e_i / (1 - h_ii))^2`` and the coefficients."""
+    if a.shape[1] == 0:
+        return float(y @ y), np.zeros(0)
+    q, r = np.linalg.qr(a)
+    coef = np.linalg.solve(r, q.T @ y) if np.all(np.abs(np.diag(r)) > 1e-12 * np.abs(r).max()) \
+        else np.linalg.lstsq(a, y, rcond=None)[0]
+    e = y - a @ coef
+    h = np.einsum("ij,ij->i", q, q)
+    return float(np.sum((e / np.maximum(1.0 - h, 1e-12)) ** 2)), coef
+
+
+def select_orders(lv: np.ndarray, y: np.ndarray, odd: bool | None, start_orders,
+                  tol: float) -> tuple[tuple[int, ...], list[tuple[int, ...]], np.ndarray, float]:
+    """One coefficient's orders by backward elimination from ``start_orders`` on PRESS.
+
+    Each pass lowers, among the inputs, the order whose removal raises the leave-one-out error the
+    least (by 1, or by 2 where parity makes the next order empty), and takes it while PRESS rises
+    by at most ``tol`` of itself; at round-off (an exact fit) every redundant order goes.
+    """
+    ss = max(float(y @ y), 1e-300)
+    floor = 1e-22 * ss
+
+    def score(orders):
+        idx = _multi_indices(orders, odd)
+        p, c = _press(_basis(lv, idx), y)
+        return max(p, floor), idx, c
+
+    orders = tuple(start_orders)
+    best, idx, coef = score(orders)
+    while True:
+        trials = []
+        for v in range(5):
+            for step in (1, 2):
+                if orders[v] - step < 0:
+                    continue
+                o = list(orders)
+                o[v] -= step
+                trials.append((score(tuple(o)), tuple(o)))
+        if not trials:
+            break
+        (p, i, c), o = min(trials, key=lambda t: (t[0][0], sum(t[1])))
+        if p <= (1.0 + tol) * best:
+            best, idx, coef, orders = min(best, p) if p <= floor else p, i, c, o
+        else:
+            break
+    return orders, idx, coef, best
+
+
+@dataclass(frozen=True)
+class ResponseSurface:
+    """A fitted surface: ``coef (n_terms, 6)`` over the dense tensor basis of ``shape``."""
+
+    envelope: np.ndarray          # (5, 2) low/high of each fit variable
+    shape: tuple[int, ...]        # dense tensor shape, orders + 1
+    coef: np.ndarray              # (6, prod(shape)), C order over the tensor indices
+    orders: dict                  # coefficient name -> orders of its own fit
+    report: dict                  # coefficient name -> {"r2", "rms", "press_rms", "n_terms"}
+    span_m: float
+    rudder_input: str = "deflection"
+    table_sha256: str = ""
+    table: CoefficientTable | None = None
+
+    def __post_init__(self):
+        env = np.array(self.envelope, dtype=float)
+        if env.shape != (5, 2) or not np.all(np.isfinite(env)) or np.any(env[:, 1] <= env[:, 0]):
+            raise ValueError(f"hydro.envelope: expected 5 finite [low, high] pairs with high > low, got {env.tolist()}")
+        coef = np.ascontiguousarray(self.coef, dtype=float)
+        if coef.shape != (6, int(np.prod(self.shape))):
+            raise ValueError(f"hydro.coefficients: expected shape (6, {int(np.prod(self.shape))}), got {coef.shape}")
+        if not np.all(np.isfinite(coef)):
+            raise ValueError("hydro.coefficients: every coefficient must be finite")
+        if any(s < 1 or s > MAX_ORDER + 1 for s in self.shape):
+            raise ValueError(f"hydro.shape: each order + 1 must be in [1, {MAX_ORDER + 1}], got {self.shape}")
+        env.setflags(write=False)
+        coef.setflags(write=False)
+        object.__setattr__(self, "envelope", env)
+        object.__setattr__(self, "coef", coef)
+
+    def coefficients(self, alpha, beta, speed, yaw_rate, rudder, return_clamped: bool = False):
+        """``[CD, CL, CSF, Croll, Cpitch, Cyaw]`` along the last axis; inputs broadcast.
+
+        ``rudder`` is the table's fifth parameter (:attr:`rudder_input`).
+        """
+        a, b, v, r, d = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (alpha, beta, speed, yaw_rate, rudder)))
+        out = np.empty(a.shape + (6,))
+        clamped = np.empty(a.shape, dtype=np.bool_)
+        _surface_eval_many(self.coef, np.array(self.shape, dtype=np.int64), self.envelope, self.span_m,
+                           a.ravel(), b.ravel(), v.ravel(), r.ravel(), d.ravel(),
+                           out.reshape(-1, 6), clamped.reshape(-1))
+        return (out, clamped) if return_clamped else out
+
+    @property
+    def report_table(self) -> str:
+        rows = ["| coefficient | R^2 | RMS | LOO RMS | orders (alpha, beta, V, r b/2V, rudder) | terms |",
+                "|---|---|---|---|---|---|"]
+        for name in COEFFICIENTS:
+            r = self.report[name]
+            rows.append(f"| {name} | {r['r2']:.5f} | {r['rms']:.3g} | {r['press_rms']:.3g} | "
+                        f"{tuple(self.orders[name])} | {r['n_terms']} |")
+        return "\n".join(rows)
+
+    def to_json(self) -> dict:
+        return {
+            "format": "kite_env response surface 1",
+            "variables": list(FIT_VARIABLES),
+            "coefficients_order": list(COEFFICIENTS),
+            "envelope": self.envelope.tolist(),
+            "shape": list(self.shape),
+            "orders": {k: list(v) for k, v in self.orders.items()},
+            "report": self.report,
+            "span_m": self.span_m,
+            "rudder_input": self.rudder_input,
+            "table_sha256": self.table_sha256,
+            "coef": self.coef.tolist(),
+            "written": _dt.date.today().isoformat(),
+        }
+
+    @classmethod
+    def from_json(cls, data: dict, table: CoefficientTable | None = None) -> ResponseSurface:
+        try:
+            surface = cls(np.array(data["envelope"]), tuple(data["shape"]), np.array(data["coef"]),
+                          {k: tuple(v) for k, v in data["orders"].items()}, data["report"],
+                          float(data["span_m"]), data.get("rudder_input", "deflection"),
+                          data.get("table_sha256", ""), table)
+        except KeyError as e:
+            raise ValueError(f"hydro fit: missing field {e.args[0]!r}") from None
+        if table is not None:
+            levels = distinct_levels(fit_inputs(table.to_body_frame().inputs, surface.span_m))
+            for name, orders in surface.orders.items():
+                for var, o, n in zip(FIT_VARIABLES, orders, levels, strict=True):
+                    if o > n - 1:
+                        raise ValueError(f"hydro fit {name}: order {o} in {var} needs at least {o + 1} "
+                                         f"distinct levels in the table, which has {n}")
+        return surface
+
+
+def distinct_levels(x: np.ndarray) -> list[int]:
+    """Number of distinct values of each column (to 1e-9 of its range)."""
+    out = []
+    for col in x.T:
+        span = float(np.ptp(col)) or 1.0
+        out.append(len(np.unique(np.round(col / (span * 1e-9)))))
+    return out
+
+
+def _press_many(lv: np.ndarray, y: np.ndarray, orders, odd: bool | None) -> np.ndarray:
+    """PRESS of each column of ``y`` for one basis (one QR shared by the columns)."""
+    idx = _multi_indices(orders, odd)
+    if not idx:
+        return np.sum(y * y, axis=0)
+    a = _basis(lv, idx)
+    q, r = np.linalg.qr(a)
+    coef = np.linalg.lstsq(r, q.T @ y, rcond=None)[0]
+    e = y - a @ coef
+    h = np.einsum("ij,ij->i", q, q)
+    return np.sum((e / np.maximum(1.0 - h, 1e-12)[:, None]) ** 2, axis=0)
+
+
+def select_shared_shape(lv: np.ndarray, y: np.ndarray, symmetric: bool, max_orders,
+                        max_terms: int) -> tuple[int, ...]:
+    """Orders of the dense tensor shared by all coefficients, grown greedily by benefit per cost.
+
+    The dense evaluation costs one multiply-add per tensor term and coefficient, whatever the
+    coefficients' own orders, so the shared shape is what is paid for. Each step raises one
+    input's order by 1 or 2 and is scored by the summed log reduction of the six leave-one-out
+    errors per log increase of the tensor size; the best step is taken while the tensor stays
+    within ``max_terms`` and the step still reduces the error. The search stops at round-off.
+    """
+    odd_sets = [(True, [k for k in range(6) if ODD_COEFFICIENTS[k]]),
+                (False, [k for k in range(6) if not ODD_COEFFICIENTS[k]])] if symmetric else [(None, list(range(6)))]
+    floor = 1e-22 * np.maximum(np.sum(y * y, axis=0), 1e-300)
+
+    def press(orders):
+        out = np.empty(6)
+        for odd, ks in odd_sets:
+            out[ks] = _press_many(lv, y[:, ks], orders, odd)
+        return np.maximum(out, floor)
+
+    def size(orders):
+        return int(np.prod(np.array(orders) + 1))
+
+    orders = (0, 0, 0, 0, 0)
+    current = press(orders)
+    while np.any(current > floor):
+        best = None
+        for v in range(5):
+            for step in (1, 2):
+                o = list(orders)
+                o[v] += step
+                o = tuple(o)
+                if o[v] > max_orders[v] or size(o) > max_terms:
+                    continue
+                p = press(o)
+                gain = float(np.sum(np.log(current / p)))
+                ratio = gain / math.log(size(o) / size(orders))
+                if gain > 1e-6 and (best is None or ratio > best[0]):
+                    best = (ratio, o, p)
+        if best is None:
+            break
+        _, orders, current = best
+    return orders
+
+
+def fit_response_surface(table: CoefficientTable, span_m: float, symmetric: bool,
+                         tol: float = 0.01, max_terms: int = 288, max_order: int = MAX_ORDER,
+                         progress=None) -> ResponseSurface:
+    """Fit the six coefficients of a table (any frame) as stored by designs.
+
+    The shared tensor shape is chosen first (:func:`select_shared_shape`, at most ``max_terms``
+    terms); within it each coefficient drops the orders that do not earn ``tol`` of its own
+    PRESS (:func:`select_orders`), with parity for a symmetric kite.
+    """
+    body = table.to_body_frame()
+    x = fit_inputs(body.inputs, span_m)
+    env = np.column_stack([x.min(axis=0), x.max(axis=0)])
+    if symmetric:
+        for v in (1, 3, 4):
+            m = float(np.max(np.abs(x[:, v])))
+            env[v] = (-m, m)
+    env[env[:, 1] <= env[:, 0], 1] += 1.0   # a single level: any span, order 0
+    levels = distinct_levels(x)
+    max_orders = [min(max_order, n - 1) for n in levels]
+    s = np.clip(2.0 * (x - env[:, 0]) / (env[:, 1] - env[:, 0]) - 1.0, -1.0, 1.0)
+    lv = np.stack([legendre_values(s[:, v]) for v in range(5)])
+    shared = select_shared_shape(lv, body.outputs, symmetric, max_orders, max_terms)
+    fits = {}
+    for k, name in enumerate(COEFFICIENTS):
+        y = body.outputs[:, k]
+        odd = ODD_COEFFICIENTS[k] if symmetric else None
+        orders, idx, coef, press = select_orders(lv, y, odd, shared, tol)
+        resid = y - _basis(lv, idx) @ coef if idx else y
+        ss_tot = float(np.sum((y - y.mean()) ** 2))
+        fits[name] = (orders, idx, coef, {
+            "r2": 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 1.0,
+            "rms": float(np.sqrt(np.mean(resid**2))),
+            "press_rms": float(np.sqrt(press / len(y))),
+            "n_terms": len(idx),
+        })
+        if progress is not None:
+            progress(name)
+    shape = tuple(max(f[0][v] for f in fits.values()) + 1 for v in range(5))
+    dense = np.zeros(shape + (6,))
+    for k, name in enumerate(COEFFICIENTS):
+        _, idx, coef, _ = fits[name]
+        for m, c in zip(idx, coef, strict=True):
+            dense[m + (k,)] = c
+    return ResponseSurface(env, shape, dense.reshape(-1, 6).T, {n: f[0] for n, f in fits.items()},
+                           {n: f[3] for n, f in fits.items()}, float(span_m), table.rudder_input,
+                           table.sha256(), table)
+
+
+# --- compiled evaluation -----------------------------------------------------------------------
+
+@njit(**_JIT)
+def _scale(x, lo, hi):
+    s = 2.0 * (x - lo) / (hi - lo) - 1.0
+    if s < -1.0:
+        return -1.0, True
+    if s > 1.0:
+        return 1.0, True
+    return s, False
+
+
+@njit(**_JIT)
+def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
+    """The six coefficients and an envelope-clamp flag; a pure function of arrays.
+
+    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``20 + prod(shape)`` floats:
+    the Legendre values of the five scaled inputs, then the basis weights, which are multiplied
+    out once and shared by the six contiguous dot products.
+    """
+    v_safe = max(speed, 1e-6)
+    clamped = False
+    for k in range(5):
+        if k == 0:
+            xk = alpha
+        elif k == 1:
+            xk = beta
+        elif k == 2:
+            xk = speed
+        elif k == 3:
+            xk = yaw_rate * span_m / (2.0 * v_safe)
+        else:
+            xk = rudder
+        sk, ck = _scale(xk, envelope[k, 0], envelope[k, 1])
+        clamped = clamped or ck
+        s2 = sk * sk
+        scratch[4 * k] = 1.0
+        scratch[4 * k + 1] = sk
+        scratch[4 * k + 2] = 1.5 * s2 - 0.5
+        scratch[4 * k + 3] = (2.5 * s2 - 1.5) * sk
+    n0, n1, n2, n3, n4 = shape[0], shape[1], shape[2], shape[3], shape[4]
+    n = 20
+    for i in range(n0):
+        w0 = scratch[i]
+        for j in range(n1):
+            w1 = w0 * scratch[4 + j]
+            for m in range(n2):
+                w2 = w1 * scratch[8 + m]
+                for o in range(n3):
+                    w3 = w2 * scratch[12 + o]
+                    for u in range(n4):
+                        scratch[n] = w3 * scratch[16 + u]
+                        n += 1
+    y0 = y1 = y2 = y3 = y4 = y5 = 0.0
+    for t in range(n - 20):
+        w = scratch[20 + t]
+        y0 += coef[0, t] * w
+        y1 += coef[1, t] * w
+        y2 += coef[2, t] * w
+        y3 += coef[3, t] * w
+        y4 += coef[4, t] * w
+        y5 += coef[5, t] * w
+    return y0, y1, y2, y3, y4, y5, clamped
+
+
+@njit(**_JIT)
+def _surface_eval_many(coef, shape, envelope, span_m, a, b, v, r, d, out, clamped):
+    scratch = np.empty(20 + coef.shape[1])
+    for i in range(a.shape[0]):
+        y0, y1, y2, y3, y4, y5, c = surface_eval_t(coef, shape, envelope, span_m, a[i], b[i], v[i], r[i], d[i],
+                                                   scratch)
+        out[i, 0] = y0
+        out[i, 1] = y1
+        out[i, 2] = y2
+        out[i, 3] = y3
+        out[i, 4] = y4
+        out[i, 5] = y5
+        clamped[i] = c
+
+
+@njit(**_JIT)
+def rudder_angle_of_attack_t(delta, u_r, v_r, w_r, p, q, r, x_rud, y_rud, z_rud):
+    """Rudder angle of attack from the local flow at the rudder, ``v_r + omega x r_rudder``.
+
+    ``alpha_rudder = delta - atan2(v_loc, u_loc)``; a vanishing ``u_loc`` is floored at 1e-6 m/s
+    so the angle stays within +-90 deg of the deflection.
+    """
+    u_loc = u_r + q * z_rud - r * y_rud
+    v_loc = v_r + r * x_rud - p * z_rud
+    return delta - math.atan2(v_loc, max(u_loc, 1e-6))

@@ -1,0 +1,197 @@
+"""The 6-DOF kite plant: a design in a flow, over the compiled core of ``kite_env._core``.
+
+State (DESIGN.md 3, thesis 4.12): ``x = [u v w, x y z, p q r, eta eps1 eps2 eps3]``: body-frame
+velocity (m/s), NED position of the mass centre (m), body rates (rad/s), unit quaternion body to
+NED. The rudder deflection (rad, positive turns the kite to starboard) is held over a step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kite_env import _core
+from kite_env.design import KiteDesign, load_design
+from kite_env.flow import TidalFlow
+from kite_env.frames import euler_to_quaternion, flow_axes_t, rotation_matrix
+
+FORCE_SOURCES = ("hydro", "tether", "gravity", "buoyancy", "turbine", "damping")
+STATE_NAMES = ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")
+
+
+def check_state(x, name: str = "state") -> np.ndarray:
+    """A float64 copy of a 13-state, or a ``ValueError`` naming what is wrong."""
+    a = np.array(x, dtype=np.float64)
+    if a.shape != (13,):
+        raise ValueError(f"{name}: expected shape (13,) {STATE_NAMES}, got {a.shape}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        raise ValueError(f"{name}: non-finite entries {[STATE_NAMES[i] for i in np.flatnonzero(bad)]}")
+    if np.linalg.norm(a[9:13]) < 1e-6:
+        raise ValueError(f"{name}: quaternion (eta, eps1..3) must have a non-zero norm")
+    return a
+
+
+def check_rudder(rudder_rad, name: str = "rudder_rad") -> float:
+    try:
+        d = float(rudder_rad)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number (rad), got {rudder_rad!r}") from None
+    if not math.isfinite(d):
+        raise ValueError(f"{name}: must be finite, got {d!r}")
+    return d
+
+
+class KitePlant:
+    """A kite design flying in a flow, with every force of DESIGN.md 5.
+
+    Arguments:
+        design: a :class:`KiteDesign` or the name/path of one.
+        flow: a :class:`TidalFlow` (default: steady 1.6 m/s towards north, 100 m of water).
+        forces: the enabled force sources, a subset of ``FORCE_SOURCES`` (default all).
+        max_substep_s: longest RK4 substep; default ``SUBSTEP_FRACTION`` of the tether's axial
+            period, the largest that passes the step-size convergence test.
+    """
+
+    SUBSTEP_FRACTION = 1.0 / 20.0
+
+    def __init__(self, design: KiteDesign | str, flow: TidalFlow | None = None, forces=None,
+                 max_substep_s: float | None = None):
+        self.design = load_design(design) if not isinstance(design, KiteDesign) else design
+        self.flow = flow if flow is not None else TidalFlow()
+        forces = FORCE_SOURCES if forces is None else tuple(forces)
+        unknown = set(forces) - set(FORCE_SOURCES)
+        if unknown:
+            raise ValueError(f"forces: unknown sources {sorted(unknown)}; allowed: {list(FORCE_SOURCES)}")
+        self.forces = forces
+        self.prm = _core.pack_parameters(self.design, forces)
+        hyd = self.design.hydro
+        self.hydro_arrays = (hyd.coef, np.array(hyd.shape, dtype=np.int64), hyd.envelope, float(hyd.span_m))
+        self.max_substep_s = (self.SUBSTEP_FRACTION * self.tether_period_s if max_substep_s is None
+                              else float(max_substep_s))
+        if not self.max_substep_s > 0.0:
+            raise ValueError(f"max_substep_s: must be in (0, inf), got {self.max_substep_s}")
+        self._horizon = -1.0
+        self._flow_arrays = None
+        self._work = np.zeros(_core.work_size(hyd.coef.shape[1]))
+        self._aux = np.zeros(_core.A_SIZE)
+
+    # --- properties ---------------------------------------------------------------------------
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """``M_RB + M_A`` (6x6), body frame at the mass centre."""
+        return self.design.mass_matrix
+
+    @property
+    def tether_period_s(self) -> float:
+        """Period of the tether's axial mode with the kite's mass along body z."""
+        e = np.zeros(6)
+        e[2] = 1.0
+        m_axial = 1.0 / float(e @ np.linalg.solve(self.mass_matrix, e))
+        return 2.0 * math.pi / math.sqrt(self.design.tether.stiffness_n_per_m / m_axial)
+
+    def flow_arrays(self, t_end: float):
+        """The flow's arrays for the core, valid at least up to ``t_end``."""
+        if t_end > self._horizon:
+            self._horizon = max(2.0 * t_end, 600.0)
+            self._flow_arrays = self.flow.arrays(self._horizon)
+        return self._flow_arrays
+
+    def substeps(self, dt: float) -> int:
+        return max(1, int(math.ceil(dt / self.max_substep_s - 1e-9)))
+
+    # --- dynamics -----------------------------------------------------------------------------
+    def derivative(self, t: float, x, rudder_rad: float) -> np.ndarray:
+        """``x_dot`` (13) at time ``t`` (s), state ``x`` and rudder deflection (rad)."""
+        xs = check_state(x)
+        d = check_rudder(rudder_rad)
+        out = np.empty(13)
+        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays(float(t)), out, self._aux, False,
+                  self._work[_core.W_RK4:])
+        return out
+
+    def step(self, t: float, x, rudder_rad: float, dt: float) -> np.ndarray:
+        """The state after ``dt`` seconds of fixed-step RK4 (substeps of at most ``max_substep_s``)."""
+        xs = check_state(x)
+        d = check_rudder(rudder_rad)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
+        _core.plant_step_one(float(t), xs, d, float(dt), self.substeps(dt), self.prm, *self.hydro_arrays,
+                             *self.flow_arrays(float(t) + dt), self._work, self._aux)
+        return xs
+
+    def loads(self, t: float, x, rudder_rad: float) -> dict:
+        """Forces and moments per source (body frame, at the mass centre) and flight quantities."""
+        xs = check_state(x)
+        d = check_rudder(rudder_rad)
+        aux = np.zeros(_core.A_SIZE)
+        out = np.empty(13)
+        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays(float(t)), out, aux, True,
+                  self._work[_core.W_RK4:])
+        return loads_dict(aux, xs, self.flow.water_depth_m)
+
+    # --- initiation (thesis 6.3.1, DESIGN.md 8) -----------------------------------------------
+    def initial_state(self, depth_m: float, speed_factor: float = 3.0, pitch_deg: float = 3.0,
+                      t: float = 0.0, return_euler: bool = False):
+        """Flow-dependent initiation: downstream at ``depth_m`` below the surface, heading crosswind to
+        the right seen from the swivel, pitch ``pitch_deg``, roll minus the polar angle (body z down
+        the tether), speed ``speed_factor`` times the flow speed along body x; the tether exactly at
+        its unstretched length. Returns the 13-state (and the Euler angles with ``return_euler``).
+        """
+        water = self.flow.water_depth_m
+        if not (0.0 < depth_m < water):
+            raise ValueError(f"depth_m: {depth_m} is outside the allowed range (0, {water}) (the water depth)")
+        height = water - depth_m
+        chi = self.flow.mean_direction_rad(t)
+        flow_speed = float(np.linalg.norm(self.flow.velocity(t, np.array([0.0, 0.0, -height]))))
+        down, _, up = (np.array(a) for a in flow_axes_t(chi))
+        r_t = self.design.tether.attachment_m
+        radius = self.design.sphere_radius_m
+        for _ in range(20):        # fixed point: elevation from the height, radius from the tether
+            if height >= radius:
+                raise ValueError(f"depth_m: {depth_m} puts the kite {height:.1f} m above the seabed, beyond the "
+                                 f"tether's reach {radius:.1f} m; allowed range ({max(0.0, water - radius):.1f}, {water})")
+            el = math.asin(height / radius)
+            euler = np.array([-(0.5 * math.pi - el), math.radians(pitch_deg), chi + 0.5 * math.pi])
+            rot = rotation_matrix(euler_to_quaternion(*euler))
+            e_r = math.cos(el) * down + math.sin(el) * up
+            a = rot @ r_t               # |rho e_r + a| = L0
+            b = float(e_r @ a)
+            new = -b + math.sqrt(b * b - float(a @ a) + self.design.tether.length_m ** 2)
+            if abs(new - radius) < 1e-10:
+                break
+            radius = new
+        x = np.zeros(13)
+        x[0] = speed_factor * flow_speed
+        x[3:6] = radius * e_r
+        x[9:13] = euler_to_quaternion(*euler)
+        return (x, euler) if return_euler else x
+
+
+def loads_dict(aux: np.ndarray, x: np.ndarray, water_depth_m: float) -> dict:
+    """The core's loads vector as a dict of named quantities."""
+    c = _core
+    out = {
+        "tension_n": float(aux[c.A_TENSION]),
+        "tether_length_m": float(aux[c.A_LENGTH]),
+        "tether_rate_m_s": float(aux[c.A_LDOT]),
+        "alpha": float(aux[c.A_ALPHA]),
+        "beta": float(aux[c.A_BETA]),
+        "speed": float(aux[c.A_SPEED]),
+        "qbar_pa": float(aux[c.A_QBAR]),
+        "power_w": float(aux[c.A_POWER]),
+        "shaft_power_w": float(aux[c.A_POWER_SHAFT]),
+        "hub_speed_m_s": float(aux[c.A_HUB_SPEED]),
+        "hydro_envelope_exceeded": bool(aux[c.A_CLAMPED] != 0.0),
+        "rudder_input": float(aux[c.A_RUDDER_INPUT]),
+        "flow_ned": aux[c.A_VC:c.A_VC + 3].copy(),
+        "coefficients": aux[c.A_COEF:c.A_COEF + 6].copy(),
+        "depth_m": float(x[5] + water_depth_m),
+        "height_m": float(-x[5]),
+    }
+    for name, k in c.LOAD_SOURCES.items():
+        out[name] = {"force_n": aux[k:k + 3].copy(), "moment_nm": aux[k + 3:k + 6].copy()}
+    out["inertial"] = {"force_n": aux[c.A_INERTIAL:c.A_INERTIAL + 3].copy(),
+                       "moment_nm": aux[c.A_INERTIAL + 3:c.A_INERTIAL + 6].copy()}
+    return out
