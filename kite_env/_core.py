@@ -51,7 +51,8 @@ P_RREF = 106          # 3, table moment reference
 P_TAREA, P_CT, P_CP, P_ETA, P_PRATED = 109, 110, 111, 112, 113
 P_RTURB = 114         # 3
 P_F_HYDRO, P_F_TETHER, P_F_GRAV, P_F_BUOY, P_F_TURB, P_F_DAMP = 117, 118, 119, 120, 121, 122
-P_SIZE = 123
+P_ACT_TAU, P_ACT_RATE, P_ACT_MAX = 123, 124, 125     # rudder actuator
+P_SIZE = 126
 
 FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
                "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP}
@@ -383,6 +384,29 @@ def plant_step_one(t, x, delta, dt, nsub, prm, hcoef, hshape, henv, hspan, row, 
         rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux)
 
 
+@njit(**_JIT)
+def actuator_t(delta, cmd, h, prm):
+    """Rudder after ``h`` seconds of a first-order lag towards ``cmd``, rate and deflection limited."""
+    lim = prm[P_ACT_MAX]
+    target = min(max(cmd, -lim), lim)
+    move = (target - delta) * (1.0 - math.exp(-h / prm[P_ACT_TAU]))
+    rate = prm[P_ACT_RATE] * h
+    move = min(max(move, -rate), rate)
+    return min(max(delta + move, -lim), lim)
+
+
+@njit(**_JIT)
+def actuated_step_one(t, x, delta, cmd, dt, nsub, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh,
+                      work, aux):
+    """Advance ``x`` by ``dt`` with the rudder following ``cmd`` through the actuator; returns the
+    rudder. The actuator moves once per substep and is held over it."""
+    h = dt / nsub
+    for s in range(nsub):
+        delta = actuator_t(delta, cmd, h, prm)
+        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux)
+    return delta
+
+
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
 def plant_step_batch(t, x, delta, dt, nsub, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st, sh, work, aux):
     """Advance N kites (``x (N, 13)``, ``t (N,)``, ``delta (N,)``) by ``dt`` in parallel."""
@@ -435,4 +459,7 @@ def pack_parameters(design, forces) -> np.ndarray:
     prm[P_RTURB:P_RTURB + 3] = tu.position_m
     for name, idx in FORCE_FLAGS.items():
         prm[idx] = 1.0 if name in forces else 0.0
+    prm[P_ACT_TAU] = design.rudder.time_constant_s
+    prm[P_ACT_RATE] = design.rudder.max_rate_rad_s
+    prm[P_ACT_MAX] = design.rudder.max_deflection_rad
     return prm

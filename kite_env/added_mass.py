@@ -22,7 +22,9 @@ from kite_env.geometry import Body, Geometry
 
 def elliptic_e(k: float) -> float:
     """Complete elliptic integral of the second kind E(k), modulus k, by the AGM."""
-    a, b = 1.0, math.sqrt(max(0.0, 1.0 - k * k))
+    if k >= 1.0:
+        return 1.0
+    a, b = 1.0, math.sqrt(1.0 - k * k)
     c_sum, power = 0.5 * k * k, 0.5
     while abs(a - b) > 1e-15 * a:
         a, b, c = 0.5 * (a + b), math.sqrt(a * b), 0.5 * (a - b)

@@ -271,6 +271,11 @@ class DesignBasis:
     mass_breakdown: tuple
 
 
+    def config_path(self, relative: str) -> Path:
+        """A path named in the design file, relative to the file's folder."""
+        return Path(self.source).parent / relative
+
+
 def load_design_basis(name_or_path: str | Path) -> DesignBasis:
     """The design's inputs and mass properties, without its (possibly not yet made) table."""
     path = resolve_config(name_or_path, "designs")
@@ -399,7 +404,11 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
         from kite_env.trim import attachment_for_trim
 
         z_design = check_number("tether.attachment_z_m", tecfg.get("attachment_z_m"), -50.0, 50.0)
-        attachment = attachment_for_trim(provisional, trim_alpha, z_design - centre[2])
+        attachment = np.array([0.0, 0.0, z_design - centre[2]])
+        for _ in range(4):   # the sphere radius in the trim depends weakly on the attachment itself
+            with_attachment = dataclasses.replace(
+                provisional, tether=dataclasses.replace(provisional.tether, attachment_m=attachment))
+            attachment = attachment_for_trim(with_attachment, trim_alpha, z_design - centre[2])
     # damping from a damping ratio of the tether's axial mode with the kite's mass along it
     e = np.zeros(6)
     e[2] = 1.0

@@ -119,10 +119,13 @@ def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
     if site >= 0:
         mn, me, mn_t, me_t, mn_h, me_h = _site_mean(site_v, site_t, site_h, site, t, h)
         speed = math.sqrt(mn * mn + me * me)
+        ec_t = es_t = ec_h = es_h = 0.0
         if speed > 1e-9:
             ec, es = mn / speed, me / speed
             speed_t = (mn * mn_t + me * me_t) / speed
             speed_h = (mn * mn_h + me * me_h) / speed
+            ec_t, es_t = (mn_t - ec * speed_t) / speed, (me_t - es * speed_t) / speed
+            ec_h, es_h = (mn_h - ec * speed_h) / speed, (me_h - es * speed_h) / speed
         else:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
             speed_t = 0.0
@@ -130,6 +133,7 @@ def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
         vn, ve = mn, me
         vn_t, ve_t, vn_h, ve_h = mn_t, me_t, mn_h, me_h
     else:
+        ec_t = es_t = ec_h = es_h = 0.0             # the direction is fixed between the tides
         ph = row[F_OMEGA] * t + row[F_PHASE]
         s = row[F_MEAN] + row[F_AMP] * math.sin(ph)
         s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
@@ -163,16 +167,18 @@ def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
         l2 = TURBULENCE_RATIOS[2]
         tn = l0 * a0 * ec - l1 * a1 * es
         te = l0 * a0 * es + l1 * a1 * ec
-        tn_t = l0 * a0t * ec - l1 * a1t * es
-        te_t = l0 * a0t * es + l1 * a1t * ec
+        tn_t = l0 * (a0t * ec + a0 * ec_t) - l1 * (a1t * es + a1 * es_t)
+        te_t = l0 * (a0t * es + a0 * es_t) + l1 * (a1t * ec + a1 * ec_t)
+        tn_h = l0 * a0 * ec_h - l1 * a1 * es_h
+        te_h = l0 * a0 * es_h + l1 * a1 * ec_h
         vn += sig * tn
         ve += sig * te
         vd += sig * l2 * a2
         vn_t += sig_t * tn + sig * tn_t
         ve_t += sig_t * te + sig * te_t
         vd_t += sig_t * l2 * a2 + sig * l2 * a2t
-        vn_h += sig_h * tn
-        ve_h += sig_h * te
+        vn_h += sig_h * tn + sig * tn_h
+        ve_h += sig_h * te + sig * te_h
         vd_h += sig_h * l2 * a2
     return vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h
 

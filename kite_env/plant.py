@@ -50,11 +50,14 @@ class KitePlant:
         design: a :class:`KiteDesign` or the name/path of one.
         flow: a :class:`TidalFlow` (default: steady 1.6 m/s towards north, 100 m of water).
         forces: the enabled force sources, a subset of ``FORCE_SOURCES`` (default all).
-        max_substep_s: longest RK4 substep; default ``SUBSTEP_FRACTION`` of the tether's axial
-            period, the largest that passes the step-size convergence test.
+        max_substep_s: longest RK4 substep; default the smaller of ``TETHER_FRACTION`` of the
+            tether's axial period and ``STABILITY_MARGIN / |lambda|`` of the stiffest mode of the
+            linearised kite at the top speed of its hydrodynamic envelope (the damped roll and
+            pitch modes stiffen with speed), the largest substep that passes the convergence test.
     """
 
-    SUBSTEP_FRACTION = 1.0 / 20.0
+    TETHER_FRACTION = 1.0 / 8.0
+    STABILITY_MARGIN = 2.0          # RK4 is stable to |lambda h| = 2.79 on the negative real axis
 
     def __init__(self, design: KiteDesign | str, flow: TidalFlow | None = None, forces=None,
                  max_substep_s: float | None = None):
@@ -68,8 +71,9 @@ class KitePlant:
         self.prm = _core.pack_parameters(self.design, forces)
         hyd = self.design.hydro
         self.hydro_arrays = (hyd.coef, np.array(hyd.shape, dtype=np.int64), hyd.envelope, float(hyd.span_m))
-        self.max_substep_s = (self.SUBSTEP_FRACTION * self.tether_period_s if max_substep_s is None
-                              else float(max_substep_s))
+        self.max_substep_s = (min(self.TETHER_FRACTION * self.tether_period_s,
+                                  self.STABILITY_MARGIN / self.stiffest_rate())
+                              if max_substep_s is None else float(max_substep_s))
         if not self.max_substep_s > 0.0:
             raise ValueError(f"max_substep_s: must be in (0, inf), got {self.max_substep_s}")
         self._horizon = -1.0
@@ -90,6 +94,35 @@ class KitePlant:
         e[2] = 1.0
         m_axial = 1.0 / float(e @ np.linalg.solve(self.mass_matrix, e))
         return 2.0 * math.pi / math.sqrt(self.design.tether.stiffness_n_per_m / m_axial)
+
+    def stiffest_rate(self) -> float:
+        """Largest |eigenvalue| (1/s) of the kite's Jacobian in crosswind flight at trim, at the top
+        speed of the hydrodynamic envelope, in still water, tether stretched by the lift."""
+        d = self.design
+        speed = float(d.hydro.envelope[2, 1])
+        still = KitePlant(d, TidalFlow(speed=0.0, water_depth_m=2.0 * d.sphere_radius_m), self.forces,
+                          max_substep_s=1.0)
+        el = math.radians(30.0)
+        euler = (-(0.5 * math.pi - el), d.trim_alpha_rad, 0.5 * math.pi)
+        rot = rotation_matrix(euler_to_quaternion(*euler))
+        e_r = np.array([math.cos(el), 0.0, -math.sin(el)])
+        lift = 0.5 * d.water_density_kg_m3 * speed**2 * d.reference_area_m2 * float(
+            d.hydro.coefficients(d.trim_alpha_rad, 0.0, speed, 0.0, 0.0)[1])
+        length = d.tether.length_m + max(lift, 0.0) / d.tether.stiffness_n_per_m
+        a = rot @ d.tether.attachment_m
+        b = float(e_r @ a)
+        x = np.zeros(13)
+        x[0] = speed * math.cos(d.trim_alpha_rad)
+        x[2] = speed * math.sin(d.trim_alpha_rad)
+        x[3:6] = (-b + math.sqrt(b * b - float(a @ a) + length**2)) * e_r
+        x[9:13] = euler_to_quaternion(*euler)
+        jac = np.empty((13, 13))
+        for i in range(13):
+            h = 1e-6 * max(1.0, abs(x[i]))
+            e = np.zeros(13)
+            e[i] = h
+            jac[:, i] = (still.derivative(0.0, x + e, 0.0) - still.derivative(0.0, x - e, 0.0)) / (2.0 * h)
+        return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
     def flow_arrays(self, t_end: float):
         """The flow's arrays for the core, valid at least up to ``t_end``."""
@@ -120,6 +153,18 @@ class KitePlant:
         _core.plant_step_one(float(t), xs, d, float(dt), self.substeps(dt), self.prm, *self.hydro_arrays,
                              *self.flow_arrays(float(t) + dt), self._work, self._aux)
         return xs
+
+    def actuated_step(self, t: float, x, rudder_rad: float, rudder_cmd_rad: float, dt: float):
+        """Like :meth:`step`, with the rudder following a command through the design's actuator
+        (first-order lag, rate and deflection limits). Returns ``(state, rudder_rad)``."""
+        xs = check_state(x)
+        d = check_rudder(rudder_rad)
+        c = check_rudder(rudder_cmd_rad, "rudder_cmd_rad")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
+        d = _core.actuated_step_one(float(t), xs, d, c, float(dt), self.substeps(dt), self.prm, *self.hydro_arrays,
+                                    *self.flow_arrays(float(t) + dt), self._work, self._aux)
+        return xs, d
 
     def loads(self, t: float, x, rudder_rad: float) -> dict:
         """Forces and moments per source (body frame, at the mass centre) and flight quantities."""

@@ -10,7 +10,10 @@ balance is linear in ``x_t``:
 
     x_t = (z_t f_x + M_y) / f_z,   with f and M_y per unit dynamic pressure,
 
-where ``M_y`` includes the turbine thrust's moment about the mass centre.
+where ``M_y`` includes the turbine thrust's moment about the mass centre and the pitch damping of
+flight along the tether sphere: a kite whose body z follows the tether turns nose-down at
+``q = -V/R``, so ``q c / 2V = -c / 2R`` whatever the speed, and the damping moment
+``Cmq q c/2V`` is part of the trim (without it the kite flies 1-2 deg above its design trim).
 """
 
 from __future__ import annotations
@@ -55,13 +58,19 @@ def tether_drag_coefficient(design: KiteDesign) -> float:
     return design.tether.drag_area_m2 / design.reference_area_m2
 
 
+def sphere_pitch_damping(design: KiteDesign) -> float:
+    """Pitch moment coefficient of the pitch damping in flight along the tether sphere."""
+    return design.damping.pitch_cmq * (-design.reference_chord_m / (2.0 * design.sphere_radius_m))
+
+
 def attachment_for_trim(design: KiteDesign, alpha_rad: float, z_body_m: float) -> np.ndarray:
     """Attachment point ``[x_t, 0, z_t]`` (body frame) that trims the kite at ``alpha_rad``."""
     f_h, m_h = body_force_coefficients(design, alpha_rad)
     ct = turbine_thrust_coefficient(design)
     f_t = -ct * np.array([math.cos(alpha_rad), 0.0, math.sin(alpha_rad)])
     r_turb = design.turbine.position_m
-    m_y = m_h[1] * design.reference_chord_m + (r_turb[2] * f_t[0] - r_turb[0] * f_t[2])
+    m_y = ((m_h[1] + sphere_pitch_damping(design)) * design.reference_chord_m
+           + (r_turb[2] * f_t[0] - r_turb[0] * f_t[2]))
     f = -(f_h + f_t)
     if f[2] <= 0.0:
         raise ValueError(f"trim.alpha_deg: {math.degrees(alpha_rad):.1f} deg gives no tether pull along "
@@ -71,14 +80,15 @@ def attachment_for_trim(design: KiteDesign, alpha_rad: float, z_body_m: float) -
 
 
 def pitch_moment_about_attachment(design: KiteDesign, alpha) -> np.ndarray:
-    """Pitch moment coefficient (per qbar S c) of hydro + turbine about the attachment point."""
+    """Pitch moment coefficient (per qbar S c) of hydro + turbine about the attachment point, in
+    flight along the tether sphere; zero at the design's trim."""
     alpha = np.asarray(alpha, dtype=float)
     f_h, m_h = body_force_coefficients(design, alpha)
     ct = turbine_thrust_coefficient(design)
     f_t = -ct * np.stack([np.cos(alpha), np.zeros_like(alpha), np.sin(alpha)], -1)
     r_t = design.tether.attachment_m
     r_turb = design.turbine.position_m
-    m_y = (m_h[..., 1] * design.reference_chord_m
+    m_y = ((m_h[..., 1] + sphere_pitch_damping(design)) * design.reference_chord_m
            + (r_turb[2] - r_t[2]) * f_t[..., 0] - (r_turb[0] - r_t[0]) * f_t[..., 2]
            - r_t[2] * f_h[..., 0] + r_t[0] * f_h[..., 2])
     return m_y / design.reference_chord_m

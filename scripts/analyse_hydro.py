@@ -14,7 +14,6 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 from tqdm import tqdm
 
@@ -32,9 +31,8 @@ def main(argv=None) -> int:
 
     basis = load_design_basis(args.design)
     hcfg = basis.config.get("hydro", {})
-    folder = Path(basis.source).parent
-    table_path = folder / hcfg.get("table", f"{basis.name}.table.csv")
-    fit_path = folder / hcfg.get("fit", f"{basis.name}.fit.json")
+    table_path = basis.config_path(hcfg.get("table", f"{basis.name}.table.csv"))
+    fit_path = basis.config_path(hcfg.get("fit", f"{basis.name}.fit.json"))
 
     if args.fit_only:
         table = CoefficientTable.read_csv(table_path)

@@ -1,0 +1,108 @@
+"""Simulate a design in a flow with a constant rudder and plot it in the manner of the thesis.
+
+    python scripts/simulate.py                                  # deep_green, 1.6 m/s, 15 deg rudder
+    python scripts/simulate.py --design ncsu_fullscale --rudder-deg 10 --duration 300
+    python scripts/simulate.py --case flying-square-tide        # thesis fig 7.4
+
+Writes to ``--out`` (default ``out/simulate/<case>``): ``trajectory.png`` (3-D with the tether
+sphere, seabed and surface; figs 8.1, 8.2, 8.4), ``time_series.png`` (alpha, sideslip, speed,
+power, tension, rudder; figs 8.5-8.8), ``position.png`` (fig 7.4), ``trajectory.npz``,
+``trajectory.csv`` and ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from kite_env import KitePlant, TidalFlow, simulate
+from kite_env.plots import position_history_figure, time_series_figure, trajectory_figure
+
+CASES = {
+    # thesis fig 7.4: initiated downstream of a sinusoidal flow that starts at its maximum, goes
+    # through slack water and reaches its maximum the other way; rudder fixed at 20 deg
+    "flying-square-tide": dict(design="flying_square", speed=0.0, amplitude=1.0, period_s=600.0, phase_deg=90.0,
+                               direction_deg=0.0, ebb_direction_deg=180.0, water_depth_m=40.0, depth=22.0,
+                               rudder_deg=20.0, duration=330.0, stop_on=()),
+}
+
+
+def metrics(traj, design) -> dict:
+    L = traj.loads
+    settled = traj.t >= min(60.0, 0.5 * traj.t[-1])
+    return {
+        "design": design.name,
+        "duration_s": float(traj.t[-1]),
+        "mean_power_kw": float(L["power_w"][settled].mean() / 1e3),
+        "peak_tension_kn": float(L["tension_n"].max() / 1e3),
+        "breaking_load_kn": design.tether.breaking_load_n / 1e3,
+        "mean_speed_m_s": float(L["speed"][settled].mean()),
+        "alpha_deg_mean_std": [float(np.degrees(L["alpha"][settled]).mean()), float(np.degrees(L["alpha"][settled]).std())],
+        "beta_deg_mean_std": [float(np.degrees(L["beta"][settled]).mean()), float(np.degrees(L["beta"][settled]).std())],
+        "min_depth_m": float(L["depth_m"].min()),
+        "min_height_m": float(L["height_m"].min()),
+        "hydro_envelope_exceeded_fraction": float(L["hydro_envelope_exceeded"].mean()),
+        "events": traj.events,
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--case", choices=sorted(CASES), help="a predefined case (overrides the flags below)")
+    ap.add_argument("--design", default="deep_green")
+    ap.add_argument("--speed", type=float, default=1.6, help="flow speed, m/s")
+    ap.add_argument("--direction-deg", type=float, default=0.0, help="flow direction (towards), deg")
+    ap.add_argument("--water-depth", type=float, default=100.0, help="m")
+    ap.add_argument("--depth", type=float, default=50.0, help="start depth below the surface, m")
+    ap.add_argument("--rudder-deg", type=float, default=15.0, help="constant rudder command, deg")
+    ap.add_argument("--duration", type=float, default=120.0, help="s")
+    ap.add_argument("--dt", type=float, default=0.1, help="control period, s")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+
+    if args.case:
+        c = CASES[args.case]
+        flow = TidalFlow(speed=c["speed"], amplitude=c["amplitude"], period_s=c["period_s"], phase_deg=c["phase_deg"],
+                         direction_deg=c["direction_deg"], ebb_direction_deg=c["ebb_direction_deg"],
+                         water_depth_m=c["water_depth_m"])
+        design, depth, rudder, duration, stop_on = c["design"], c["depth"], c["rudder_deg"], c["duration"], c["stop_on"]
+        name = args.case
+    else:
+        flow = TidalFlow(speed=args.speed, direction_deg=args.direction_deg, water_depth_m=args.water_depth)
+        design, depth, rudder, duration, stop_on = args.design, args.depth, args.rudder_deg, args.duration, ("seabed", "surface")
+        name = f"{design}_rudder{rudder:g}"
+    out = args.out or Path("out/simulate") / name
+    out.mkdir(parents=True, exist_ok=True)
+
+    plant = KitePlant(design, flow)
+    x0 = plant.initial_state(depth)
+    cmd = math.radians(rudder)
+    n = int(round(duration / args.dt))
+    with tqdm(total=n, desc=f"simulating {name}", unit="step") as bar:
+        traj = simulate(plant, x0, lambda t, x, loads: cmd, duration, args.dt, stop_on=stop_on,
+                        progress=lambda k, total: bar.update(1))
+    title = f"{plant.design.name}: flow {flow.speed:g}+{flow.amplitude:g} m/s, rudder {rudder:g} deg"
+    figs = {"trajectory.png": trajectory_figure(traj, plant.design, title),
+            "time_series.png": time_series_figure(traj, plant.design, title),
+            "position.png": position_history_figure(traj, title)}
+    for fname, fig in figs.items():
+        fig.savefig(out / fname, dpi=110)
+    traj.save_npz(out / "trajectory.npz")
+    traj.save_csv(out / "trajectory.csv")
+    m = metrics(traj, plant.design)
+    (out / "metrics.json").write_text(json.dumps(m, indent=1) + "\n")
+    print(json.dumps({k: v for k, v in m.items() if k != "events"}, indent=1))
+    for e in traj.events:
+        print(f"event at t = {e['t']:.1f} s: {e['kind']}: {e['message']} (x{e['count']})")
+    print(f"wrote {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
