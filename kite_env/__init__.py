@@ -4,11 +4,23 @@ The physics (designs, hydrodynamics, flow, plant) knows nothing of Gymnasium; th
 knows nothing of Stable-Baselines3. ``import kite_env`` registers ``TidalKite-v0``.
 """
 
+from gymnasium.envs.registration import register, registry
+
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import SiteTable, TidalFlow
 from kite_env.plant import FORCE_SOURCES, KitePlant
 from kite_env.simulation import Trajectory, simulate
+from kite_env.env import TidalKiteEnv  # noqa: E402
+from kite_env.vector import TidalKiteVectorEnv  # noqa: E402
+
+if "TidalKite-v0" not in registry:
+    register(
+        id="TidalKite-v0",
+        entry_point="kite_env.env:TidalKiteEnv",
+        vector_entry_point="kite_env.vector:TidalKiteVectorEnv",
+        max_episode_steps=3000,        # the default episode_length_s / control_period_s
+    )
 
 __all__ = ["KiteDesign", "load_design", "TidalFlow", "SiteTable", "KitePlant", "FORCE_SOURCES", "simulate",
-           "Trajectory"]
+           "Trajectory", "TidalKiteEnv", "TidalKiteVectorEnv"]
 __version__ = "0.1.0"

@@ -52,7 +52,10 @@ P_TAREA, P_CT, P_CP, P_ETA, P_PRATED = 109, 110, 111, 112, 113
 P_RTURB = 114         # 3
 P_F_HYDRO, P_F_TETHER, P_F_GRAV, P_F_BUOY, P_F_TURB, P_F_DAMP = 117, 118, 119, 120, 121, 122
 P_ACT_TAU, P_ACT_RATE, P_ACT_MAX = 123, 124, 125     # rudder actuator
-P_SIZE = 126
+P_H_MAX = 126         # longest substep, s (from the tether's axial period, or given)
+P_RATE_PER_SPEED = 127    # stiffest eigenvalue per unit apparent speed, 1/m (0: fixed substep)
+P_MARGIN = 128        # |lambda h| allowed to RK4
+P_SIZE = 129
 
 FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
                "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP}
@@ -352,15 +355,20 @@ def _put6(aux, k, a, b, c, d, e, f):
 
 
 @njit(**_JIT)
-def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux):
-    """One classical RK4 step of length ``h`` in place, quaternion renormalised afterwards."""
+def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux, k1_ready):
+    """One classical RK4 step of length ``h`` in place, quaternion renormalised afterwards.
+
+    ``work[0:13]`` receives the first stage; with ``k1_ready`` it already holds ``rhs(t, x, delta)``
+    (the caller evaluated it for the loads) and is not evaluated again.
+    """
     k1 = work[0:13]
     k2 = work[13:26]
     k3 = work[26:39]
     k4 = work[39:52]
     xs = work[52:65]
     sc = work[W_RK4:]
-    rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k1, aux, False, sc)
+    if not k1_ready:
+        rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k1, aux, False, sc)
     for i in range(13):
         xs[i] = x[i] + 0.5 * h * k1[i]
     rhs(t + 0.5 * h, xs, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k2, aux, False, sc)
@@ -378,10 +386,33 @@ def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv,
 
 
 @njit(**_JIT)
-def plant_step_one(t, x, delta, dt, nsub, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux):
+def apparent_speed_t(t, x, row, knots, sv, st, sh):
+    qn = math.sqrt(x[9] * x[9] + x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_t(x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn)
+    vn, ve, vd, _, _, _, _, _, _ = flow_eval_t(t, x[5], row, knots, sv, st, sh)
+    ur = x[0] - (r00 * vn + r10 * ve + r20 * vd)
+    vr = x[1] - (r01 * vn + r11 * ve + r21 * vd)
+    wr = x[2] - (r02 * vn + r12 * ve + r22 * vd)
+    return math.sqrt(ur * ur + vr * vr + wr * wr)
+
+
+@njit(**_JIT)
+def substeps_t(dt, speed, prm):
+    """RK4 substeps for a step ``dt`` at apparent speed ``speed``: at most ``P_H_MAX`` long, and short
+    enough that ``|lambda| h <= P_MARGIN`` for the stiffest mode, whose rate grows with the
+    apparent speed (the damped pitch and roll modes: ``lambda ~ rho S V``)."""
+    n_tether = math.ceil(dt / prm[P_H_MAX] - 1e-9)
+    n_stiff = math.ceil(dt * prm[P_RATE_PER_SPEED] * speed / prm[P_MARGIN] - 1e-9)
+    n = max(n_tether, n_stiff)
+    return max(1, min(n, 1000)) if math.isfinite(speed) else 1
+
+
+@njit(**_JIT)
+def plant_step_one(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux):
+    nsub = substeps_t(dt, apparent_speed_t(t, x, row, knots, sv, st, sh), prm)
     h = dt / nsub
     for s in range(nsub):
-        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux)
+        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux, False)
 
 
 @njit(**_JIT)
@@ -396,22 +427,35 @@ def actuator_t(delta, cmd, h, prm):
 
 
 @njit(**_JIT)
-def actuated_step_one(t, x, delta, cmd, dt, nsub, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh,
-                      work, aux):
+def actuated_step_one(t, x, delta, cmd, dt, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux,
+                      k1_ready):
+    return actuated_step_at(t, x, delta, cmd, dt, apparent_speed_t(t, x, row, knots, sv, st, sh), prm, hcoef,
+                            hshape, henv, hspan, row, knots, sv, st, sh, work, aux, k1_ready)
+
+
+@njit(**_JIT)
+def actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work,
+                     aux, k1_ready):
     """Advance ``x`` by ``dt`` with the rudder following ``cmd`` through the actuator; returns the
-    rudder. The actuator moves once per substep and is held over it."""
+    rudder. Sample and hold: over each substep the rudder stays where it was at the substep's start
+    while the actuator moves it towards the command, so a command acts from the next substep
+    (with one substep per control period, one period of latency, as a digital autopilot's).
+    ``k1_ready``: ``work[0:13]`` holds ``rhs(t, x, delta)`` already (see :func:`rk4_substep`);
+    ``speed`` is the apparent speed at ``(t, x)``, which sets the substeps (:func:`substeps_t`)."""
+    nsub = substeps_t(dt, speed, prm)
     h = dt / nsub
     for s in range(nsub):
+        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux,
+                    k1_ready and s == 0)
         delta = actuator_t(delta, cmd, h, prm)
-        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux)
     return delta
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
-def plant_step_batch(t, x, delta, dt, nsub, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st, sh, work, aux):
+def plant_step_batch(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st, sh, work, aux):
     """Advance N kites (``x (N, 13)``, ``t (N,)``, ``delta (N,)``) by ``dt`` in parallel."""
     for i in prange(x.shape[0]):
-        plant_step_one(t[i], x[i], delta[i], dt, nsub, prm, hcoef, hshape, henv, hspan, rows[i], knots[i],
+        plant_step_one(t[i], x[i], delta[i], dt, prm, hcoef, hshape, henv, hspan, rows[i], knots[i],
                        sv, st, sh, work[i], aux[i])
 
 
@@ -423,8 +467,10 @@ def rhs_batch(t, x, delta, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st,
             xdot[i], aux[i], True, work[i, W_RK4:])
 
 
-def pack_parameters(design, forces) -> np.ndarray:
-    """The design's parameters in the ``P_*`` layout, with the enabled force sources."""
+def pack_parameters(design, forces, h_max_s: float = math.inf, rate_per_speed: float = 0.0,
+                    margin: float = 2.0) -> np.ndarray:
+    """The design's parameters in the ``P_*`` layout, with the enabled force sources and the substep
+    rule (:func:`substeps_t`)."""
     prm = np.zeros(P_SIZE)
     prm[P_MINV:P_MINV + 36] = np.linalg.inv(design.mass_matrix).ravel()
     prm[P_MA:P_MA + 36] = design.added_mass.ravel()
@@ -462,4 +508,7 @@ def pack_parameters(design, forces) -> np.ndarray:
     prm[P_ACT_TAU] = design.rudder.time_constant_s
     prm[P_ACT_RATE] = design.rudder.max_rate_rad_s
     prm[P_ACT_MAX] = design.rudder.max_deflection_rad
+    prm[P_H_MAX] = h_max_s
+    prm[P_RATE_PER_SPEED] = rate_per_speed
+    prm[P_MARGIN] = margin
     return prm

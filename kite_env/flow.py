@@ -93,11 +93,12 @@ def _site_mean(site_v, site_t, site_h, k, t, h):
 
 
 @njit(**_JIT)
-def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
-    """Flow velocity (NED) at time ``t`` and depth coordinate ``z``, with its partial derivatives.
+def mean_flow_t(t, z, row, site_v, site_t, site_h):
+    """The mean (not turbulent) flow at time ``t`` and depth coordinate ``z`` with its rates.
 
-    Returns ``(vn, ve, vd, dvn/dt, dve/dt, dvd/dt, dvn/dh, dve/dh, dvd/dh)`` where ``h = -z`` is
-    the height above the seabed.
+    Returns ``(vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h,
+    es_h)``: north and east velocity and their derivatives in time and in height ``h = -z`` above
+    the seabed, the speed and the unit direction (ec, es) with their derivatives.
     """
     depth = row[F_DEPTH]
     h = -z
@@ -116,42 +117,47 @@ def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
         shear = 1.0
         dshear = 0.0
     site = int(row[F_SITE])
+    ec_t = es_t = ec_h = es_h = 0.0
     if site >= 0:
-        mn, me, mn_t, me_t, mn_h, me_h = _site_mean(site_v, site_t, site_h, site, t, h)
-        speed = math.sqrt(mn * mn + me * me)
-        ec_t = es_t = ec_h = es_h = 0.0
+        vn, ve, vn_t, ve_t, vn_h, ve_h = _site_mean(site_v, site_t, site_h, site, t, h)
+        speed = math.sqrt(vn * vn + ve * ve)
         if speed > 1e-9:
-            ec, es = mn / speed, me / speed
-            speed_t = (mn * mn_t + me * me_t) / speed
-            speed_h = (mn * mn_h + me * me_h) / speed
-            ec_t, es_t = (mn_t - ec * speed_t) / speed, (me_t - es * speed_t) / speed
-            ec_h, es_h = (mn_h - ec * speed_h) / speed, (me_h - es * speed_h) / speed
+            ec, es = vn / speed, ve / speed
+            speed_t = (vn * vn_t + ve * ve_t) / speed
+            speed_h = (vn * vn_h + ve * ve_h) / speed
+            ec_t, es_t = (vn_t - ec * speed_t) / speed, (ve_t - es * speed_t) / speed
+            ec_h, es_h = (vn_h - ec * speed_h) / speed, (ve_h - es * speed_h) / speed
         else:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
             speed_t = 0.0
             speed_h = 0.0
-        vn, ve = mn, me
-        vn_t, ve_t, vn_h, ve_h = mn_t, me_t, mn_h, me_h
-    else:
-        ec_t = es_t = ec_h = es_h = 0.0             # the direction is fixed between the tides
+    else:                                           # the direction is fixed between the tides
         ph = row[F_OMEGA] * t + row[F_PHASE]
         s = row[F_MEAN] + row[F_AMP] * math.sin(ph)
         s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
         if s >= 0.0:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
-            speed, speed_t = s, s_t
         else:
             ec, es = row[F_EBB_C], row[F_EBB_S]
-            speed, speed_t = -s, -s_t
-        vn = speed * shear * ec
-        ve = speed * shear * es
-        vn_t = speed_t * shear * ec
-        ve_t = speed_t * shear * es
-        vn_h = speed * dshear * ec
-        ve_h = speed * dshear * es
-        speed_h = speed * dshear
-        speed = speed * shear
-        speed_t = speed_t * shear
+            s, s_t = -s, -s_t
+        speed = s * shear
+        speed_t = s_t * shear
+        speed_h = s * dshear
+        vn, ve = speed * ec, speed * es
+        vn_t, ve_t = speed_t * ec, speed_t * es
+        vn_h, ve_h = speed_h * ec, speed_h * es
+    return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h
+
+
+@njit(**_JIT)
+def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
+    """Flow velocity (NED) at time ``t`` and depth coordinate ``z``, with its partial derivatives.
+
+    Returns ``(vn, ve, vd, dvn/dt, dve/dt, dvd/dt, dvn/dh, dve/dh, dvd/dh)`` where ``h = -z`` is
+    the height above the seabed.
+    """
+    (vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h,
+     ec, es, ec_t, es_t, ec_h, es_h) = mean_flow_t(t, z, row, site_v, site_t, site_h)
     vd = 0.0
     vd_t = 0.0
     vd_h = 0.0
@@ -181,6 +187,20 @@ def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
         ve_h += sig_h * te + sig * te_h
         vd_h += sig_h * l2 * a2
     return vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h
+
+
+@njit(**_JIT)
+def _ou_recursion(noise, a, start, continued):
+    """Exact Ornstein-Uhlenbeck samples of unit variance from unit normals: ``x_k = a x_{k-1} +
+    sqrt(1 - a^2) n_k``, starting from ``start`` when continuing a series, else from ``n_0``."""
+    out = np.empty_like(noise)
+    b = math.sqrt(1.0 - a * a)
+    for j in range(noise.shape[1]):
+        out[0, j] = a * start[j] + b * noise[0, j] if continued else noise[0, j]
+    for i in range(1, noise.shape[0]):
+        for j in range(noise.shape[1]):
+            out[i, j] = a * out[i - 1, j] + b * noise[i, j]
+    return out
 
 
 @dataclass(frozen=True)
@@ -303,19 +323,16 @@ class TidalFlow:
             return
         needed = int(math.ceil(t_max / self.knot_dt_s)) + 2
         while self._knots.shape[0] < needed:
-            self._knots = np.concatenate([self._knots, self._ou_chunk(self.CHUNK_KNOTS)])
+            # the first chunk covers the horizon asked for; later ones extend it in fixed chunks
+            n = needed if self._knots.shape[0] == 0 else self.CHUNK_KNOTS
+            self._knots = np.concatenate([self._knots, self._ou_chunk(n)])
         self._row[F_KNOT_N] = self._knots.shape[0]
 
     def _ou_chunk(self, n: int) -> np.ndarray:
         a = math.exp(-self.knot_dt_s / self.turbulence_time_s)
         noise = self._rng.standard_normal((n, 3))
-        out = np.empty((n, 3))
-        prev = noise[0] if self._knots.shape[0] == 0 else a * self._knots[-1] + math.sqrt(1 - a * a) * noise[0]
-        out[0] = prev
-        for i in range(1, n):
-            prev = a * prev + math.sqrt(1.0 - a * a) * noise[i]
-            out[i] = prev
-        return out
+        start = self._knots[-1] if self._knots.shape[0] else np.zeros(3)
+        return _ou_recursion(noise, a, start, self._knots.shape[0] > 0)
 
     def arrays(self, t_max: float):
         """``(row, knots, site_v, site_t, site_h)`` for the compiled plant, valid up to ``t_max``."""
@@ -330,12 +347,8 @@ class TidalFlow:
 
     def mean_direction_rad(self, t: float = 0.0) -> float:
         """Direction the mean flow (no turbulence) flows towards at time ``t`` (rad)."""
-        row = self._row.copy()
-        row[F_TI] = 0.0
-        v = flow_eval_t(float(t), -0.5 * self.water_depth_m, row, np.zeros((1, 3)), *self._site)
-        if math.hypot(v[0], v[1]) < 1e-9:
-            return math.radians(self.direction_deg)
-        return math.atan2(v[1], v[0])
+        m = mean_flow_t(float(t), -0.5 * self.water_depth_m, self._row, *self._site)
+        return math.atan2(m[10], m[9])
 
     def __repr__(self) -> str:
         return (f"TidalFlow(speed={self.speed}, direction_deg={self.direction_deg}, amplitude={self.amplitude}, "

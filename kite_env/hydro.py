@@ -14,7 +14,7 @@ The thesis's "coefficient navigator", made real:
 * :class:`ResponseSurface`: the stored fit as one dense coefficient tensor over the per-input
   orders (zeros where parity or selection dropped a term), evaluated by :func:`surface_eval_t`:
   the Legendre values multiplied out once into basis weights shared by all six coefficients,
-  then six dot products. Inputs outside the envelope are clamped and the clamp is reported.
+  then contiguous dot products. Inputs outside the envelope are clamped and the clamp is reported.
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ RUDDER_INPUTS = ("deflection", "angle_of_attack")
 MAX_ORDER = 3
 
 _JIT = {"cache": True, "nogil": True}
+# reassociation lets the six dot products vectorise; no nnan/ninf: finiteness is still checked
+_JIT_FAST = {**_JIT, "fastmath": {"nsz", "arcp", "contract", "afn", "reassoc"}}
 
 
 # --- tables ------------------------------------------------------------------------------------
@@ -523,13 +525,14 @@ def _scale(x, lo, hi):
     return s, False
 
 
-@njit(**_JIT)
+@njit(**_JIT_FAST)
 def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients and an envelope-clamp flag; a pure function of arrays.
 
-    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``20 + prod(shape)`` floats:
-    the Legendre values of the five scaled inputs, then the basis weights, which are multiplied
-    out once and shared by the six contiguous dot products.
+    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``20 + prod(shape)`` floats. The
+    Legendre values of the five scaled inputs are multiplied out once into the weights of the first
+    four inputs, shared by all six coefficients; each weight then meets the six coefficients'
+    contiguous runs over the fifth input.
     """
     v_safe = max(speed, 1e-6)
     clamped = False
@@ -560,19 +563,28 @@ def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, 
             for m in range(n2):
                 w2 = w1 * scratch[8 + m]
                 for o in range(n3):
-                    w3 = w2 * scratch[12 + o]
-                    for u in range(n4):
-                        scratch[n] = w3 * scratch[16 + u]
-                        n += 1
+                    scratch[n] = w2 * scratch[12 + o]
+                    n += 1
     y0 = y1 = y2 = y3 = y4 = y5 = 0.0
-    for t in range(n - 20):
-        w = scratch[20 + t]
-        y0 += coef[0, t] * w
-        y1 += coef[1, t] * w
-        y2 += coef[2, t] * w
-        y3 += coef[3, t] * w
-        y4 += coef[4, t] * w
-        y5 += coef[5, t] * w
+    t = 0
+    for q in range(20, n):
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for u in range(n4):
+            lu = scratch[16 + u]
+            a0 += coef[0, t + u] * lu
+            a1 += coef[1, t + u] * lu
+            a2 += coef[2, t + u] * lu
+            a3 += coef[3, t + u] * lu
+            a4 += coef[4, t + u] * lu
+            a5 += coef[5, t + u] * lu
+        t += n4
+        w = scratch[q]
+        y0 += a0 * w
+        y1 += a1 * w
+        y2 += a2 * w
+        y3 += a3 * w
+        y4 += a4 * w
+        y5 += a5 * w
     return y0, y1, y2, y3, y4, y5, clamped
 
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from kite_env import _core
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import TidalFlow
-from kite_env.frames import euler_to_quaternion, flow_axes_t, rotation_matrix
+from kite_env.frames import euler_to_quaternion, euler_to_quaternion_t, rotation_matrix, rotation_t
 
 FORCE_SOURCES = ("hydro", "tether", "gravity", "buoyancy", "turbine", "damping")
 STATE_NAMES = ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")
@@ -50,17 +51,21 @@ class KitePlant:
         design: a :class:`KiteDesign` or the name/path of one.
         flow: a :class:`TidalFlow` (default: steady 1.6 m/s towards north, 100 m of water).
         forces: the enabled force sources, a subset of ``FORCE_SOURCES`` (default all).
-        max_substep_s: longest RK4 substep; default the smaller of ``TETHER_FRACTION`` of the
-            tether's axial period and ``STABILITY_MARGIN / |lambda|`` of the stiffest mode of the
-            linearised kite at the top speed of its hydrodynamic envelope (the damped roll and
-            pitch modes stiffen with speed), the largest substep that passes the convergence test.
+        max_substep_s: a fixed RK4 substep. By default each step picks its substeps: at most
+            ``TETHER_FRACTION`` of the tether's axial period, and at most ``STABILITY_MARGIN /
+            |lambda(V)|`` for the stiffest mode of the linearised kite, whose rate grows in
+            proportion to the apparent speed V (the damped pitch and roll modes); ``|lambda|`` is
+            measured once at the top speed of the hydrodynamic envelope. This is the largest
+            substep that passes the step-size convergence test.
+        substep_scale: multiplies both default limits (0.5 halves the substeps, for convergence
+            checks).
     """
 
     TETHER_FRACTION = 1.0 / 8.0
     STABILITY_MARGIN = 2.0          # RK4 is stable to |lambda h| = 2.79 on the negative real axis
 
     def __init__(self, design: KiteDesign | str, flow: TidalFlow | None = None, forces=None,
-                 max_substep_s: float | None = None):
+                 max_substep_s: float | None = None, substep_scale: float = 1.0):
         self.design = load_design(design) if not isinstance(design, KiteDesign) else design
         self.flow = flow if flow is not None else TidalFlow()
         forces = FORCE_SOURCES if forces is None else tuple(forces)
@@ -68,14 +73,22 @@ class KitePlant:
         if unknown:
             raise ValueError(f"forces: unknown sources {sorted(unknown)}; allowed: {list(FORCE_SOURCES)}")
         self.forces = forces
-        self.prm = _core.pack_parameters(self.design, forces)
         hyd = self.design.hydro
         self.hydro_arrays = (hyd.coef, np.array(hyd.shape, dtype=np.int64), hyd.envelope, float(hyd.span_m))
-        self.max_substep_s = (min(self.TETHER_FRACTION * self.tether_period_s,
-                                  self.STABILITY_MARGIN / self.stiffest_rate())
-                              if max_substep_s is None else float(max_substep_s))
-        if not self.max_substep_s > 0.0:
-            raise ValueError(f"max_substep_s: must be in (0, inf), got {self.max_substep_s}")
+        scale = float(substep_scale)
+        if not (0.0 < scale <= 1.0):
+            raise ValueError(f"substep_scale: {substep_scale!r} is outside the allowed range (0, 1]")
+        if max_substep_s is None:
+            self.top_speed_m_s = float(hyd.envelope[2, 1])
+            self.rate_per_speed = self.stiffest_rate() / self.top_speed_m_s
+            self.max_substep_s = scale * self.TETHER_FRACTION * self.tether_period_s
+        else:
+            self.max_substep_s = float(max_substep_s)
+            self.rate_per_speed = 0.0
+            if not (math.isfinite(self.max_substep_s) and self.max_substep_s > 0.0):
+                raise ValueError(f"max_substep_s: must be in (0, inf), got {max_substep_s!r}")
+        self.prm = _core.pack_parameters(self.design, forces, self.max_substep_s, self.rate_per_speed,
+                                         scale * self.STABILITY_MARGIN)
         self._horizon = -1.0
         self._flow_arrays = None
         self._work = np.zeros(_core.work_size(hyd.coef.shape[1]))
@@ -101,7 +114,7 @@ class KitePlant:
         d = self.design
         speed = float(d.hydro.envelope[2, 1])
         still = KitePlant(d, TidalFlow(speed=0.0, water_depth_m=2.0 * d.sphere_radius_m), self.forces,
-                          max_substep_s=1.0)
+                          max_substep_s=1.0)      # a fixed substep: no linearisation of its own
         el = math.radians(30.0)
         euler = (-(0.5 * math.pi - el), d.trim_alpha_rad, 0.5 * math.pi)
         rot = rotation_matrix(euler_to_quaternion(*euler))
@@ -131,8 +144,10 @@ class KitePlant:
             self._flow_arrays = self.flow.arrays(self._horizon)
         return self._flow_arrays
 
-    def substeps(self, dt: float) -> int:
-        return max(1, int(math.ceil(dt / self.max_substep_s - 1e-9)))
+    def substeps(self, t: float, x, dt: float) -> int:
+        """The RK4 substeps a step of ``dt`` from state ``x`` at time ``t`` takes."""
+        speed = _core.apparent_speed_t(float(t), check_state(x), *self.flow_arrays(float(t) + dt))
+        return int(_core.substeps_t(float(dt), speed, self.prm))
 
     # --- dynamics -----------------------------------------------------------------------------
     def derivative(self, t: float, x, rudder_rad: float) -> np.ndarray:
@@ -150,7 +165,7 @@ class KitePlant:
         d = check_rudder(rudder_rad)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
-        _core.plant_step_one(float(t), xs, d, float(dt), self.substeps(dt), self.prm, *self.hydro_arrays,
+        _core.plant_step_one(float(t), xs, d, float(dt), self.prm, *self.hydro_arrays,
                              *self.flow_arrays(float(t) + dt), self._work, self._aux)
         return xs
 
@@ -162,8 +177,8 @@ class KitePlant:
         c = check_rudder(rudder_cmd_rad, "rudder_cmd_rad")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
-        d = _core.actuated_step_one(float(t), xs, d, c, float(dt), self.substeps(dt), self.prm, *self.hydro_arrays,
-                                    *self.flow_arrays(float(t) + dt), self._work, self._aux)
+        d = _core.actuated_step_one(float(t), xs, d, c, float(dt), self.prm, *self.hydro_arrays,
+                                    *self.flow_arrays(float(t) + dt), self._work, self._aux, False)
         return xs, d
 
     def loads(self, t: float, x, rudder_rad: float) -> dict:
@@ -179,39 +194,70 @@ class KitePlant:
     # --- initiation (thesis 6.3.1, DESIGN.md 8) -----------------------------------------------
     def initial_state(self, depth_m: float, speed_factor: float = 3.0, pitch_deg: float = 3.0,
                       t: float = 0.0, return_euler: bool = False):
-        """Flow-dependent initiation: downstream at ``depth_m`` below the surface, heading crosswind to
-        the right seen from the swivel, pitch ``pitch_deg``, roll minus the polar angle (body z down
-        the tether), speed ``speed_factor`` times the flow speed along body x; the tether exactly at
-        its unstretched length. Returns the 13-state (and the Euler angles with ``return_euler``).
-        """
-        water = self.flow.water_depth_m
-        if not (0.0 < depth_m < water):
-            raise ValueError(f"depth_m: {depth_m} is outside the allowed range (0, {water}) (the water depth)")
-        height = water - depth_m
-        chi = self.flow.mean_direction_rad(t)
-        flow_speed = float(np.linalg.norm(self.flow.velocity(t, np.array([0.0, 0.0, -height]))))
-        down, _, up = (np.array(a) for a in flow_axes_t(chi))
-        r_t = self.design.tether.attachment_m
-        radius = self.design.sphere_radius_m
-        for _ in range(20):        # fixed point: elevation from the height, radius from the tether
-            if height >= radius:
-                raise ValueError(f"depth_m: {depth_m} puts the kite {height:.1f} m above the seabed, beyond the "
-                                 f"tether's reach {radius:.1f} m; allowed range ({max(0.0, water - radius):.1f}, {water})")
-            el = math.asin(height / radius)
-            euler = np.array([-(0.5 * math.pi - el), math.radians(pitch_deg), chi + 0.5 * math.pi])
-            rot = rotation_matrix(euler_to_quaternion(*euler))
-            e_r = math.cos(el) * down + math.sin(el) * up
-            a = rot @ r_t               # |rho e_r + a| = L0
-            b = float(e_r @ a)
-            new = -b + math.sqrt(b * b - float(a @ a) + self.design.tether.length_m ** 2)
-            if abs(new - radius) < 1e-10:
-                break
-            radius = new
-        x = np.zeros(13)
-        x[0] = speed_factor * flow_speed
-        x[3:6] = radius * e_r
-        x[9:13] = euler_to_quaternion(*euler)
-        return (x, euler) if return_euler else x
+        """Flow-dependent initiation (:func:`initial_state`) of this plant's design in its flow."""
+        return initial_state(self.design, self.flow, depth_m, speed_factor, pitch_deg, t, return_euler)
+
+
+def initial_state(design: KiteDesign, flow: TidalFlow, depth_m: float, speed_factor: float = 3.0,
+                  pitch_deg: float = 3.0, t: float = 0.0, return_euler: bool = False):
+    """Flow-dependent initiation: downstream at ``depth_m`` below the surface, heading crosswind to
+    the right seen from the swivel, pitch ``pitch_deg``, roll minus the polar angle (body z down
+    the tether), speed ``speed_factor`` times the flow speed along body x; the tether exactly at
+    its unstretched length. Returns the 13-state (and the Euler angles with ``return_euler``).
+    """
+    water = flow.water_depth_m
+    if not (0.0 < depth_m < water):
+        raise ValueError(f"depth_m: {depth_m} is outside the allowed range (0, {water}) (the water depth)")
+    height = water - depth_m
+    reach = design.sphere_radius_m
+    if height >= reach:
+        raise ValueError(f"depth_m: {depth_m} puts the kite {height:.1f} m above the seabed, beyond the "
+                         f"tether's reach {reach:.1f} m; allowed range ({max(0.0, water - reach):.1f}, {water})")
+    chi = flow.mean_direction_rad(t)
+    flow_speed = float(np.linalg.norm(flow.velocity(t, np.array([0.0, 0.0, -height]))))
+    x, euler = _initial_state_t(chi, height, flow_speed, float(speed_factor), math.radians(pitch_deg),
+                                design.tether.attachment_m, design.tether.length_m, reach)
+    return (x, euler) if return_euler else x
+
+
+@njit(cache=True)
+def _initial_state_t(chi, height, flow_speed, speed_factor, pitch, r_t, length, radius):
+    """The fixed point of the initiation: the elevation follows from the height and the radius, the
+    radius from the tether being straight and unstretched to the attachment."""
+    down0, down1 = math.cos(chi), math.sin(chi)
+    euler = np.zeros(3)
+    e_r = np.zeros(3)
+    for _ in range(30):
+        el = math.asin(min(height / radius, 1.0))
+        euler[0] = -(0.5 * math.pi - el)
+        euler[1] = pitch
+        euler[2] = chi + 0.5 * math.pi
+        q = euler_to_quaternion_t(euler[0], euler[1], euler[2])
+        r = rotation_t(q[0], q[1], q[2], q[3])
+        e_r[0] = math.cos(el) * down0
+        e_r[1] = math.cos(el) * down1
+        e_r[2] = -math.sin(el)
+        a0 = r[0] * r_t[0] + r[1] * r_t[1] + r[2] * r_t[2]
+        a1 = r[3] * r_t[0] + r[4] * r_t[1] + r[5] * r_t[2]
+        a2 = r[6] * r_t[0] + r[7] * r_t[1] + r[8] * r_t[2]
+        b = e_r[0] * a0 + e_r[1] * a1 + e_r[2] * a2           # |rho e_r + a| = L0
+        new = -b + math.sqrt(b * b - (a0 * a0 + a1 * a1 + a2 * a2) + length * length)
+        done = abs(new - radius) < 1e-10
+        radius = new
+        if done:
+            break
+    el = math.asin(min(height / radius, 1.0))
+    e_r[0] = math.cos(el) * down0
+    e_r[1] = math.cos(el) * down1
+    e_r[2] = -math.sin(el)
+    x = np.zeros(13)
+    x[0] = speed_factor * flow_speed
+    x[3] = radius * e_r[0]
+    x[4] = radius * e_r[1]
+    x[5] = radius * e_r[2]
+    q = euler_to_quaternion_t(euler[0], euler[1], euler[2])
+    x[9], x[10], x[11], x[12] = q[0], q[1], q[2], q[3]
+    return x, euler
 
 
 def loads_dict(aux: np.ndarray, x: np.ndarray, water_depth_m: float) -> dict:

@@ -155,8 +155,7 @@ def euler_reference(plant, x0, rudder, dt, steps):
 
 
 def test_euler_and_quaternion_propagation_agree_away_from_90_deg_pitch():
-    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0))
-    plant.max_substep_s = 0.02
+    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0), max_substep_s=0.02)
     x0 = plant.initial_state(250.0)
     rudder, dt, steps = math.radians(8.0), 0.1, 200
     ref = euler_reference(plant, x0, rudder, dt, steps)
@@ -291,26 +290,39 @@ def test_flow_dependent_initiation(flow_deg):
 
 @pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale", "flying_square"])
 def test_step_size_convergence(name):
-    """Halving the default substep changes a 60 s trajectory (140-190 m flown) by less than 2 cm in
-    position and 2 cm/s in velocity. Measured: deep_green 0.2 mm, ncsu_fullscale 0.3 mm,
-    flying_square 12 mm (its stiff 30 m tether snapping taut after the initiation; RK4 loses
-    order at the slack/taut kink)."""
+    """Halving the default substeps changes a 60 s trajectory (140-190 m flown) by less than 2 cm in
+    position and 2 cm/s in velocity. Measured: deep_green 2.6 mm (one substep of 0.1 s),
+    ncsu_fullscale 7.7 mm, flying_square 9.0 mm (its stiff 30 m tether snapping taut after the
+    initiation; RK4 loses order at the slack/taut kink)."""
     flow = TidalFlow(speed=1.5, water_depth_m=300.0)
 
-    def run(h):
-        plant = KitePlant(name, flow, max_substep_s=h)
+    def run(scale):
+        plant = KitePlant(name, flow, substep_scale=scale)
         x = plant.initial_state(250.0 if name != "flying_square" else 290.0)
-        out = []
+        out, subs = [], []
         for k in range(600):
+            subs.append(plant.substeps(0.1 * k, x, 0.1))
             x = plant.step(0.1 * k, x, math.radians(10.0) * math.sin(0.3 * k * 0.1), 0.1)
             out.append(x.copy())
-        return np.array(out), plant.max_substep_s
+        return np.array(out), np.array(subs)
 
-    default_h = KitePlant(name, flow).max_substep_s
-    coarse, h = run(default_h)
-    fine, _ = run(default_h / 2)
+    coarse, n_coarse = run(1.0)
+    fine, n_fine = run(0.5)
+    assert np.all(n_fine >= 2 * n_coarse - 1)
     assert np.max(np.abs(coarse[:, 3:6] - fine[:, 3:6])) < 0.02
     assert np.max(np.abs(coarse[:, 0:3] - fine[:, 0:3])) < 0.02
+
+
+def test_substeps_grow_with_speed_to_keep_rk4_stable():
+    plant = KitePlant("ncsu_fullscale", TidalFlow(speed=1.5, water_depth_m=300.0))
+    x = plant.initial_state(250.0)
+    slow = plant.substeps(0.0, x, 0.1)
+    fast = x.copy()
+    fast[0] *= 4.0
+    assert plant.substeps(0.0, fast, 0.1) > slow
+    speed = float(np.linalg.norm(plant.loads(0.0, fast, 0.0)["speed"]))
+    n = plant.substeps(0.0, fast, 0.1)
+    assert plant.rate_per_speed * speed * 0.1 / n <= plant.STABILITY_MARGIN + 1e-9
 
 
 def test_bad_input_is_named():

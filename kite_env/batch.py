@@ -1,0 +1,273 @@
+"""A batch of kites behind the environments: configuration, scenarios, arrays and the step.
+
+:class:`TidalKiteEnv` is a batch of one stepped by the serial kernel; :class:`TidalKiteVectorEnv`
+a batch of N stepped by the parallel kernel, so both share every line of physics, observation,
+reward and episode-end logic. Scenarios are drawn per kite from that kite's own generator, in a
+fixed order, so a vector env seeded ``s, s+1, ...`` reproduces single envs seeded the same.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+
+from kite_env import _core, _envcore
+from kite_env._config import check_choice, check_number, merge_config
+from kite_env.design import KiteDesign, load_design
+from kite_env.flow import FLOW_ROW_SIZE, TidalFlow
+from kite_env.path import FigureEight
+from kite_env.plant import KitePlant, initial_state
+
+
+def default_config() -> dict[str, Any]:
+    """The declarative defaults of ``TidalKite-v0``; ranges are ``[low, high]`` drawn uniformly at
+    each reset, ``None`` means "scaled to the design" as noted."""
+    return {
+        "design": "deep_green",            # name or path of a design, or a KiteDesign
+        "design_overrides": {},            # top-level KiteDesign fields to replace
+        "task": "power",                   # "power" (electrical power) or "track" (the reference eight)
+        "control_period_s": 0.1,           # s, one env step
+        "episode_length_s": 300.0,         # s, truncation
+        "flow": {
+            "speed_m_s": [1.0, 2.5],       # m/s, surface speed
+            "direction_deg": [0.0, 360.0], # deg, towards; the observation is flow-relative
+            "turbulence_intensity": [0.0, 0.1],
+            "turbulence_time_s": [5.0, 20.0],   # s, integral time scale
+            "shear_exponent": [0.0, 0.143],     # power-law exponent (1/7 at most)
+            "water_depth_m": None,         # m; None: [0.8, 1.05] x the tether sphere radius
+        },
+        "start_depth_m": None,             # m below the surface; None: start height [0.35, 0.55] x radius
+        "limits": {
+            "surface_m": None,             # m, least depth below the surface; None: half the span
+            "seabed_m": None,              # m, least height above the seabed; None: 0.07 x radius
+            "margin_m": None,              # m, width of the penalised zone inside each limit; None: 0.09 x radius
+        },
+        "stall": {
+            "alpha_deg": 25.0,             # |alpha| beyond this ...
+            "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
+            "time_s": 3.0,                 # ... for this long ends the episode
+        },
+        "reward": {
+            "power": 1.0,                  # x electrical power / rated power (task "power")
+            "track": 1.0,                  # x exp(-(d/sigma)^2) (1 + cos(course error))/2 (task "track")
+            "track_sigma_deg": 3.0,        # deg
+            "depth_margin": 1.0,           # x ((zone - margin)/zone)^2 inside each limit's zone
+            "over_tension": 1.0,           # x ((T/T_break - f)/(1 - f))^2 above the fraction f
+            "tension_fraction": 0.8,
+            "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
+            "termination": 10.0,           # once, when the episode terminates
+        },
+        "path": {"width_deg": 50.0, "height_deg": 14.0},   # the reference figure eight (task "track")
+    }
+
+
+_RANGE_BOUNDS = {
+    "speed_m_s": (0.0, 5.0), "direction_deg": (-360.0, 720.0), "turbulence_intensity": (0.0, 0.5),
+    "turbulence_time_s": (0.1, 3600.0), "shear_exponent": (0.0, 1.0), "water_depth_m": (5.0, 1000.0),
+}
+
+
+def _check_range(field: str, value, lo: float, hi: float) -> tuple[float, float]:
+    if isinstance(value, int | float):
+        value = [value, value]
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ValueError(f"{field}: expected [low, high] or a number, got {value!r}")
+    a = check_number(f"{field}[0]", value[0], lo, hi)
+    b = check_number(f"{field}[1]", value[1], lo, hi)
+    if b < a:
+        raise ValueError(f"{field}: low {a} exceeds high {b}")
+    return a, b
+
+
+class KiteBatch:
+    """N kites of one design with per-kite flows, flat arrays for the compiled step."""
+
+    def __init__(self, n: int, config: dict[str, Any] | None = None, **kwargs):
+        cfg = merge_config(default_config(), config, "TidalKite-v0")
+        cfg = merge_config(cfg, kwargs, "TidalKite-v0")
+        self.n = int(n)
+        if self.n < 1:
+            raise ValueError(f"num_envs: must be at least 1, got {n}")
+        self.config = cfg
+        self.set_design(cfg["design"], cfg["design_overrides"])
+
+    # --- configuration --------------------------------------------------------------------------
+    def set_design(self, design, overrides=None) -> None:
+        cfg = self.config
+        self.design = load_design(design, **(overrides or {})) if not isinstance(design, KiteDesign) \
+            else design.replace(**(overrides or {}))
+        d = self.design
+        radius = d.sphere_radius_m
+        self.task = check_choice("task", cfg["task"], ("power", "track"))
+        self.dt = check_number("control_period_s", cfg["control_period_s"], 0.01, 1.0)
+        self.episode_length_s = check_number("episode_length_s", cfg["episode_length_s"], self.dt, 1e6)
+        self.max_steps = int(round(self.episode_length_s / self.dt))
+        f = cfg["flow"]
+        unknown = set(f) - set(_RANGE_BOUNDS)
+        if unknown:
+            raise ValueError(f"flow: unknown keys {sorted(unknown)}; allowed: {sorted(_RANGE_BOUNDS)}")
+        water_default = [0.8 * radius, 1.05 * radius]
+        self.flow_ranges = {k: _check_range(f"flow.{k}", water_default if (k == "water_depth_m" and f[k] is None)
+                                            else f[k], *_RANGE_BOUNDS[k]) for k in _RANGE_BOUNDS}
+        self.start_depth_range = None if cfg["start_depth_m"] is None else \
+            _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
+        lim = cfg["limits"]
+        self.surface_limit = check_number("limits.surface_m", 0.5 * d.reference_span_m if lim["surface_m"] is None
+                                          else lim["surface_m"], 0.0, 1000.0)
+        self.seabed_limit = check_number("limits.seabed_m", 0.07 * radius if lim["seabed_m"] is None
+                                         else lim["seabed_m"], 0.0, 1000.0)
+        self.margin = check_number("limits.margin_m", 0.09 * radius if lim["margin_m"] is None
+                                   else lim["margin_m"], 0.0, 1000.0, lo_open=True)
+        st = cfg["stall"]
+        rw = cfg["reward"]
+        for k, v in rw.items():
+            check_number(f"reward.{k}", v, 0.0, 1e6)
+        check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
+        check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
+        self.path_width_deg = check_number("path.width_deg", cfg["path"]["width_deg"], 1.0, 170.0)
+        self.path_height_deg = check_number("path.height_deg", cfg["path"]["height_deg"], 0.5, 80.0)
+        unknown = set(cfg["path"]) - {"width_deg", "height_deg"}
+        if unknown:
+            raise ValueError(f"path: unknown keys {sorted(unknown)}")
+
+        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
+        self.prm = self.plant.prm
+        self.hydro_arrays = self.plant.hydro_arrays
+        ep = np.zeros(_envcore.E_SIZE)
+        ep[_envcore.E_DT] = self.dt
+        ep[_envcore.E_MAX_STEPS] = self.max_steps
+        ep[_envcore.E_SURFACE] = self.surface_limit
+        ep[_envcore.E_SEABED] = self.seabed_limit
+        ep[_envcore.E_ZONE] = self.margin
+        ep[_envcore.E_STALL_ALPHA] = math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
+        ep[_envcore.E_STALL_SPEED] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
+        ep[_envcore.E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
+        ep[_envcore.E_TENSION_FRAC] = rw["tension_fraction"]
+        ep[_envcore.E_W_POWER] = rw["power"]
+        ep[_envcore.E_W_DEPTH] = rw["depth_margin"]
+        ep[_envcore.E_W_TENSION] = rw["over_tension"]
+        ep[_envcore.E_W_RATE] = rw["rudder_rate"]
+        ep[_envcore.E_W_TERMINAL] = rw["termination"]
+        ep[_envcore.E_W_TRACK] = rw["track"]
+        ep[_envcore.E_TASK] = 1.0 if self.task == "track" else 0.0
+        ep[_envcore.E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
+        self.ep = ep
+        self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" else _envcore.O_POWER_SIZE
+        n = self.n
+        self.kites = np.zeros((n, _envcore.KS_SIZE))
+        self.kites[:, _envcore.KS_X + 9] = 1.0
+        self.rows = np.zeros((n, FLOW_ROW_SIZE))
+        self.knots = np.zeros((n, 2, 3))
+        self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[1])))
+        self.aux = np.zeros((n, _core.A_SIZE))
+        self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
+        self.info_buf = np.zeros((n, _envcore.I_SIZE))
+        self.rewards = np.zeros(n)
+        self.ends = np.zeros(n, dtype=np.int64)
+        self.truncs = np.zeros(n, dtype=np.bool_)
+        self.flows: list[TidalFlow | None] = [None] * n
+        self.paths: list[FigureEight | None] = [None] * n
+
+    @property
+    def radius_m(self) -> float:
+        return self.design.sphere_radius_m
+
+    # --- scenarios ------------------------------------------------------------------------------
+    def draw_scenario(self, rng: np.random.Generator, options: dict | None = None) -> dict[str, Any]:
+        """Flow and start depth from the configured ranges; ``options`` fix parts of it.
+
+        Every draw is made whatever the options, in a fixed order, so a generator's stream does not
+        depend on which parts a caller fixed. ``options["flow"]`` is the whole flow (TidalFlow
+        keywords; a missing ``seed`` is the drawn one); ``options["depth"]`` the start depth (m).
+        """
+        options = dict(options or {})
+        unknown = set(options) - {"flow", "depth", "design", "reset_mask"}
+        if unknown:
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: ['depth', 'design', 'flow']")
+        r = self.flow_ranges
+        drawn = {
+            "speed": float(rng.uniform(*r["speed_m_s"])),
+            "direction_deg": float(rng.uniform(*r["direction_deg"])),
+            "turbulence_intensity": float(rng.uniform(*r["turbulence_intensity"])),
+            "turbulence_time_s": float(rng.uniform(*r["turbulence_time_s"])),
+            "shear_exponent": float(rng.uniform(*r["shear_exponent"])),
+            "water_depth_m": float(rng.uniform(*r["water_depth_m"])),
+        }
+        height_fraction = float(rng.uniform(0.35, 0.55))
+        depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
+        seed = int(rng.integers(0, 2**31 - 1))
+        flow_kwargs = dict(drawn, seed=seed)
+        if "flow" in options:
+            given = dict(options["flow"])
+            if "site" in given:
+                raise ValueError("reset options: flow 'site' tables are supported by KitePlant and simulate, not the env")
+            flow_kwargs = {"seed": seed, **given}
+        flow = TidalFlow.from_config(flow_kwargs)
+        water = flow.water_depth_m
+        if "depth" in options:
+            depth = check_number("reset options depth", options["depth"], 0.0, water, lo_open=True, hi_open=True)
+        elif depth_draw is not None:
+            depth = depth_draw
+        else:
+            depth = water - height_fraction * self.radius_m
+        return {"flow": flow, "depth": depth}
+
+    def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
+        sc = self.draw_scenario(rng, options)
+        flow, depth = sc["flow"], sc["depth"]
+        row, knots, *_ = flow.arrays(self.episode_length_s + 2.0 * self.dt)
+        if knots.shape[0] > self.knots.shape[1]:
+            grown = np.zeros((self.n, knots.shape[0], 3))
+            grown[:, : self.knots.shape[1]] = self.knots
+            self.knots = grown
+        self.rows[i] = row
+        self.knots[i, : knots.shape[0]] = knots
+        self.knots[i, knots.shape[0]:] = 0.0
+        x0 = initial_state(self.design, flow, depth)
+        ks = self.kites[i]
+        path = FigureEight.fitted(self.radius_m, flow.water_depth_m, self.surface_limit, self.seabed_limit,
+                                  self.margin, self.path_width_deg, self.path_height_deg)
+        ks[:] = 0.0
+        ks[_envcore.KS_X:_envcore.KS_X + 13] = x0
+        self.ends[i] = _envcore.END_NONE
+        self.truncs[i] = False
+        self.rewards[i] = 0.0
+        ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
+        self.flows[i] = flow
+        self.paths[i] = path
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+                                 self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+
+    # --- stepping -------------------------------------------------------------------------------
+    def step(self, actions: np.ndarray, parallel: bool) -> None:
+        kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.knots, self.ep, self.work, self.aux,
+               self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+
+    def single_step_args(self) -> tuple:
+        """Arguments of :func:`kite_env._envcore.env_step_single` for kite 0, after the action."""
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.knots[0], self.ep, self.work[0],
+                self.aux[0], self.obs[0], self.info_buf[0])
+
+    # --- information ----------------------------------------------------------------------------
+    def info(self, i: int) -> dict[str, Any]:
+        """The info of kite ``i`` (python scalars), from the row the kernel wrote."""
+        row = self.info_buf[i].tolist()
+        out = dict(zip(_envcore.INFO_KEYS, row, strict=False))
+        out["hydro_envelope_exceeded"] = row[_envcore.I_CLAMPED] != 0.0
+        out["termination_reason"] = _envcore.END_REASONS[self.ends[i]]
+        return out
+
+    def infos(self) -> dict[str, np.ndarray]:
+        """The infos of all kites as arrays, with gymnasium's ``_key`` masks."""
+        out = {k: self.info_buf[:, j].copy() for j, k in enumerate(_envcore.INFO_KEYS)}
+        out["hydro_envelope_exceeded"] = self.info_buf[:, _envcore.I_CLAMPED] != 0.0
+        out["termination_reason"] = np.array(_envcore.END_REASONS, dtype=object)[self.ends]
+        mask = np.ones(self.n, dtype=np.bool_)
+        return {**out, **{f"_{k}": mask for k in out}}
+
+    def copy_config(self) -> dict[str, Any]:
+        return copy.deepcopy(self.config)

@@ -1,0 +1,192 @@
+"""``TidalKite-v0``: the Gymnasium environment of a tethered tidal-energy kite."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from kite_env import _envcore
+from kite_env.batch import KiteBatch, default_config
+
+
+def observation_space(task: str) -> spaces.Box:
+    """The observation space of a task (the bounds the kernel clips to)."""
+    n = _envcore.O_TRACK_SIZE if task == "track" else _envcore.O_POWER_SIZE
+    return spaces.Box(np.array(_envcore.OBS_LOW[:n], dtype=np.float32), np.array(_envcore.OBS_HIGH[:n], dtype=np.float32),
+                      dtype=np.float32)
+
+
+def action_value(action) -> float:
+    """The rudder command of one env as a float in [-1, 1], or a ``ValueError`` naming the problem."""
+    if type(action) is np.ndarray and action.shape == (1,):        # the common case, kept cheap
+        v = float(action[0])
+    else:
+        v = float(check_action(action)[0])
+    if not math.isfinite(v):
+        raise ValueError(f"action: must be finite, got [{v}]")
+    return -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+
+
+def check_action(action, n: int | None = None) -> np.ndarray:
+    """Rudder command(s) as float64, shape (1,) (or (n,) for a batch of n), or a ``ValueError``."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action: expected a numeric array (rudder command in [-1, 1]), got {action!r}") from None
+    want = (1,) if n is None else (n, 1)
+    if a.shape != want:
+        if n is not None and a.shape == (n,):
+            a = a.reshape(n, 1)
+        else:
+            raise ValueError(f"action: expected shape {want} (rudder command in [-1, 1]), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action: must be finite, got {a.ravel().tolist() if a.size < 9 else 'non-finite entries'}")
+    return np.clip(a.reshape(-1), -1.0, 1.0)
+
+
+class TidalKiteEnv(gym.Env):
+    """A tidal kite steered by its rudder across a current, to generate power or fly a figure eight.
+
+    ## Description
+
+    A wing with a turbine nacelle is flown on a tether from a swivel on the seabed, in a current,
+    by a single rudder (the Minesto *Deep Green* kind). The physics is a 6-DOF rigid body with
+    added mass (Fossen's relative-velocity equations), a response surface of the design's
+    hydrodynamic coefficients, a damped-string tether with lumped drag, a drag-mode turbine and
+    a tidal flow with shear and turbulence, integrated by fixed-step RK4. Crosswind flight makes
+    the kite several times faster than the water and the turbine turns that speed into power.
+
+    ## Action Space
+
+    `Box(-1, 1, (1,), float32)`: the rudder command as a fraction of the maximum deflection
+    (positive turns the kite to starboard), through a first-order actuator with rate and
+    deflection limits. Values outside [-1, 1] are clipped; NaN or inf raises a `ValueError`.
+
+    ## Observation Space
+
+    `Box(float32)` of 17 entries (20 for the task `track`), flow-relative so that a policy
+    generalises over the flow direction. Unbounded quantities are clipped to wide limits (speed
+    ratios +-100, rates +-10 rad/s, tension ratio 10, margins +-2, flow speed 10 m/s). The sphere frame's x axis points downstream; azimuth is
+    positive to the right seen from the swivel, the course is measured from "up" (increasing
+    elevation) towards "right". `V_f` is the mean flow speed at the kite (at least 0.1 m/s).
+
+    | index | observation | unit |
+    |---|---|---|
+    | 0 | azimuth on the tether sphere | rad |
+    | 1 | elevation above the seabed plane | rad |
+    | 2 | azimuthal speed along the sphere / V_f | - |
+    | 3 | elevation speed along the sphere / V_f | - |
+    | 4, 5 | sin, cos of the course in the tangent plane | - |
+    | 6 | apparent speed / V_f | - |
+    | 7 | angle of attack alpha | rad |
+    | 8 | sideslip beta | rad |
+    | 9, 10, 11 | body rates p, q, r | rad/s |
+    | 12 | tether tension / breaking load | - |
+    | 13 | rudder deflection / maximum | - |
+    | 14 | (depth below surface - surface limit) / water depth | - |
+    | 15 | (height above seabed - seabed limit) / water depth | - |
+    | 16 | mean flow speed V_f at the kite | m/s |
+    | 17 | signed distance to the reference path, + to its right (`track`) | rad |
+    | 18, 19 | sin, cos of the course error to the path (`track`) | - |
+
+    ## Rewards
+
+    Each step, task `power`: `w_power * P_electric / P_rated`; task `track`:
+    `w_track * exp(-(d / sigma)^2) * (1 + cos(course error)) / 2`. Both minus the penalties
+    `w_depth * (s_surface^2 + s_seabed^2)` with `s = max(0, 1 - margin / zone)` the intrusion into
+    the zone inside each depth limit, `w_tension * max(0, (T/T_break - f)/(1 - f))^2`,
+    `w_rate * (rudder rate / max rate)^2`, and `w_terminal` once on termination. Weights in
+    `config["reward"]`.
+
+    ## Starting State
+
+    The thesis's flow-dependent initiation: downstream at the start depth, heading crosswind to the
+    right seen from the swivel, pitch 3 deg, body z down the tether, speed 3 times the flow,
+    tether just taut. At each reset the flow (speed, direction, turbulence intensity and time
+    scale, shear, water depth) and the start depth are drawn from `np_random` over the configured
+    ranges; `reset(options={"flow": {...}, "depth": ..., "design": ...})` fixes them.
+
+    ## Episode End
+
+    Terminated when the kite goes below the seabed limit or above the surface limit, the tension
+    exceeds the tether's breaking load, the state is not finite (the last finite state is kept),
+    or the kite stalls (|alpha| beyond `stall.alpha_deg`, or slower than `stall.speed_ratio` times
+    the flow, for `stall.time_s`); `info["termination_reason"]` names it. Truncated after
+    `episode_length_s` (`max_episode_steps` = 3000 steps of 0.1 s by default).
+
+    ## Arguments
+
+    Keyword arguments override :func:`kite_env.batch.default_config` (nested dicts merge), e.g.
+    `gymnasium.make("TidalKite-v0", design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]})`;
+    `render_mode` is `"rgb_array"` or `"human"`. Unknown keys raise a `ValueError`.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(self, render_mode: str | None = None, **kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.batch = KiteBatch(1, **kwargs)
+        self._step_args = None
+        self._configure_spaces()
+        self._renderer = None
+
+    def _configure_spaces(self) -> None:
+        self.observation_space = observation_space(self.batch.task)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.batch.dt))}
+
+    @staticmethod
+    def default_config() -> dict[str, Any]:
+        return default_config()
+
+    @property
+    def config(self) -> dict[str, Any]:
+        return self.batch.copy_config()
+
+    @property
+    def design(self):
+        return self.batch.design
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if options and "design" in options:
+            self.batch.set_design(options["design"])
+        self.batch.reset_kite(0, self.np_random, options)
+        self._step_args = self.batch.single_step_args()    # views: valid until the arrays are rebuilt
+        if self._renderer is not None:
+            self._renderer.reset()
+        if self.render_mode == "human":
+            self.render()
+        return self.batch.obs[0].copy(), self.batch.info(0)
+
+    def step(self, action):
+        if self._step_args is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        reward, end, truncated = _envcore.env_step_single(action_value(action), *self._step_args)
+        b = self.batch
+        b.ends[0] = end
+        info = b.info(0)
+        if self.render_mode == "human":
+            self.render()
+        return b.obs[0].copy(), reward, end != _envcore.END_NONE, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' or 'human' to the env")
+            return None
+        if self._renderer is None:
+            from kite_env.render import Renderer
+
+            self._renderer = Renderer(self.batch, self.render_mode)
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

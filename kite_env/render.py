@@ -1,0 +1,93 @@
+"""Rendering of a kite of the environment: a 3-D view of the tether sphere, seabed and surface
+planes, the kite's recent trace, its attitude and the tether (matplotlib, imported lazily)."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from kite_env import _core, _envcore
+from kite_env.frames import rotation_matrix
+
+
+class Renderer:
+    """Draws kite ``index`` of a :class:`~kite_env.batch.KiteBatch`; ``mode`` is rgb_array or human."""
+
+    TRACE_S = 60.0
+    WIDTH_PX, HEIGHT_PX = 640, 480
+
+    def __init__(self, batch, mode: str, index: int = 0):
+        import matplotlib
+
+        if mode == "rgb_array":
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        from kite_env.plots import draw_scene
+
+        self._plt = plt
+        self._draw_scene = draw_scene
+        self.batch, self.mode, self.index = batch, mode, index
+        self.trace = deque(maxlen=int(self.TRACE_S / batch.dt))
+        dpi = 80
+        self.fig = plt.figure(figsize=(self.WIDTH_PX / dpi, self.HEIGHT_PX / dpi), dpi=dpi)
+        self.ax = self.fig.add_subplot(1, 1, 1, projection="3d")
+        self._scene_for = None
+        if mode == "human":
+            plt.ion()
+            self.fig.show()
+
+    def reset(self) -> None:
+        self.trace.clear()
+        self._scene_for = None
+
+    def _scene(self) -> None:
+        b, i = self.batch, self.index
+        flow = b.flows[i]
+        direction = float(b.info_buf[i, _envcore.INFO_KEYS.index("flow_direction_deg")])
+        key = (flow.water_depth_m, direction)
+        if self._scene_for == key:
+            return
+        ax = self.ax
+        ax.clear()
+        self._draw_scene(ax, b.radius_m, flow.water_depth_m, math.radians(direction))
+        self.trace_line, = ax.plot([], [], [], color="tab:red", linewidth=1.0)
+        self.tether_line, = ax.plot([], [], [], color="k", linewidth=0.8)
+        self.body_lines = [ax.plot([], [], [], color=c, linewidth=2.0)[0] for c in ("tab:green", "tab:orange", "tab:blue")]
+        self.text = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=9)
+        ax.view_init(elev=18, azim=-60 + direction)
+        self._scene_for = key
+
+    def render(self):
+        b, i = self.batch, self.index
+        if b.flows[i] is None:
+            return None
+        self._scene()
+        ks = b.kites[i]
+        x = ks[_envcore.KS_X:_envcore.KS_X + 13]
+        self.trace.append(x[3:6].copy())
+        tr = np.array(self.trace)
+        self.trace_line.set_data_3d(tr[:, 1], tr[:, 0], -tr[:, 2])
+        rot = rotation_matrix(x[9:13])
+        att = x[3:6] + rot @ b.design.tether.attachment_m
+        self.tether_line.set_data_3d([0.0, att[1]], [0.0, att[0]], [0.0, -att[2]])
+        scale = 0.08 * b.radius_m              # body axes x (nose), y (starboard), z (tether side)
+        for k, line in enumerate(self.body_lines):
+            tip = x[3:6] + scale * (1.0 if k == 0 else 0.6) * rot[:, k]
+            line.set_data_3d([x[4], tip[1]], [x[3], tip[0]], [-x[5], -tip[2]])
+        aux = b.aux[i]
+        self.text.set_text(f"t = {ks[_envcore.KS_T]:6.1f} s   power {aux[_core.A_POWER] / 1e3:6.0f} kW   "
+                           f"tension {aux[_core.A_TENSION] / 1e3:6.0f} kN   "
+                           f"rudder {math.degrees(ks[_envcore.KS_DELTA]):+5.1f} deg")
+        self.fig.canvas.draw()
+        if self.mode == "human":
+            self.fig.canvas.flush_events()
+            self._plt.pause(1e-3)
+            return None
+        rgba = np.asarray(self.fig.canvas.buffer_rgba())
+        return np.ascontiguousarray(rgba[..., :3])
+
+    def close(self) -> None:
+        self._plt.close(self.fig)

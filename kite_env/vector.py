@@ -1,0 +1,130 @@
+"""``TidalKiteVectorEnv``: N kites stepped in one call of the compiled core (no loop over kites)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from kite_env import _envcore
+from kite_env.batch import KiteBatch
+from kite_env.env import check_action, observation_space
+
+
+class TidalKiteVectorEnv(VectorEnv):
+    """A native vector env of ``TidalKite-v0``: the same observations, rewards and episode ends as
+    N single envs seeded ``seed, seed + 1, ...`` (each kite draws its scenarios from its own
+    generator), stepped by the parallel kernel. All kites share one design; flows are per kite.
+
+    Arguments: ``num_envs``; ``autoreset_mode`` (``NEXT_STEP``, the default, or ``SAME_STEP``, with
+    ``info["final_obs"]`` and ``info["final_info"]`` for the kites that ended); ``max_episode_steps``
+    (as ``gymnasium.make_vec`` passes it; sets ``episode_length_s``); every keyword of
+    :class:`~kite_env.env.TidalKiteEnv`. ``reset(options={"reset_mask": mask, ...})`` resets the
+    kites of the mask only.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    PARALLEL_FROM = 8          # fewer kites than this: the serial kernel (thread start-up costs more)
+
+    def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+                 render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs):
+        mode = AutoresetMode(autoreset_mode) if not isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode: {mode} is not supported; use NEXT_STEP or SAME_STEP")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
+        if max_episode_steps is not None:
+            dt = kwargs.get("control_period_s", 0.1)
+            kwargs["episode_length_s"] = float(max_episode_steps) * float(dt)
+        self.batch = KiteBatch(num_envs, **kwargs)
+        self.num_envs = self.batch.n
+        self.autoreset_mode = mode
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": int(round(1.0 / self.batch.dt))}
+        self.single_observation_space = observation_space(self.batch.task)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._ready = False
+        self._renderer = None
+
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        super().reset(seed=seed if isinstance(seed, int) else None)
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed: expected {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=np.bool_)), dtype=np.bool_)
+        if mask.shape != (n,):
+            raise ValueError(f"reset_mask: expected shape ({n},), got {mask.shape}")
+        if "design" in options:
+            self.batch.set_design(options["design"])
+        for i in np.flatnonzero(mask):
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(seeds[i])
+            self.batch.reset_kite(int(i), self._rngs[i], options)
+        self._needs_reset[mask] = False
+        self._ready = all(f is not None for f in self.batch.flows)
+        return self.batch.obs.copy(), self.batch.infos()
+
+    def step(self, actions):
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        b = self.batch
+        a = check_action(actions, self.num_envs)
+        to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        b.step(a, parallel=self.num_envs >= self.PARALLEL_FROM)
+        rewards = b.rewards.copy()
+        terminated = b.ends != _envcore.END_NONE
+        truncated = b.truncs.copy()
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            reset_idx = np.flatnonzero(to_reset)
+            for i in reset_idx:
+                b.reset_kite(int(i), self._rngs[i])
+            rewards[reset_idx] = 0.0
+            terminated[reset_idx] = False
+            truncated[reset_idx] = False
+            infos = b.infos()
+            self._needs_reset = terminated | truncated
+        else:
+            infos = b.infos()
+            ended = np.flatnonzero(terminated | truncated)
+            if ended.size:
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in ended:
+                    final_obs[i] = b.obs[i].copy()
+                final_info = {k: v.copy() for k, v in infos.items()}
+                mask = np.zeros(self.num_envs, dtype=np.bool_)
+                mask[ended] = True
+                for i in ended:
+                    b.reset_kite(int(i), self._rngs[i])
+                infos = b.infos()
+                infos.update({"final_obs": final_obs, "_final_obs": mask, "final_info": final_info,
+                              "_final_info": mask})
+        return b.obs.copy(), rewards, terminated, truncated, infos
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from kite_env.render import Renderer
+
+            self._renderer = Renderer(self.batch, "rgb_array")
+        return (self._renderer.render(),)
+
+    def close_extras(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
