@@ -60,7 +60,11 @@ def default_config() -> dict[str, Any]:
             "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
             "termination": 10.0,           # once, when the episode terminates
         },
-        "path": {"width_deg": 50.0, "height_deg": 14.0},   # the reference figure eight (task "track")
+        "path": {                          # the reference figure eight (task "track", benchmark path error)
+            "width_deg": 60.0,             # azimuth span, deg
+            "height_deg": 24.0,            # elevation span, deg (reduced to fit between the limits)
+            "placement": "low",            # "low": lowest point on the floor of the band; "centre"
+        },
     }
 
 
@@ -68,6 +72,18 @@ _RANGE_BOUNDS = {
     "speed_m_s": (0.0, 5.0), "direction_deg": (-360.0, 720.0), "turbulence_intensity": (0.0, 0.5),
     "turbulence_time_s": (0.1, 3600.0), "shear_exponent": (0.0, 1.0), "water_depth_m": (5.0, 1000.0),
 }
+
+
+def depth_limits(design: KiteDesign, limits: dict) -> tuple[float, float, float]:
+    """``(surface_m, seabed_m, margin_m)`` of a ``limits`` config for a design (None: scaled)."""
+    radius = design.sphere_radius_m
+    surface = check_number("limits.surface_m", 0.5 * design.reference_span_m if limits["surface_m"] is None
+                           else limits["surface_m"], 0.0, 1000.0)
+    seabed = check_number("limits.seabed_m", 0.07 * radius if limits["seabed_m"] is None else limits["seabed_m"],
+                          0.0, 1000.0)
+    margin = check_number("limits.margin_m", 0.09 * radius if limits["margin_m"] is None else limits["margin_m"],
+                          0.0, 1000.0, lo_open=True)
+    return surface, seabed, margin
 
 
 def _check_range(field: str, value, lo: float, hi: float) -> tuple[float, float]:
@@ -114,13 +130,7 @@ class KiteBatch:
                                             else f[k], *_RANGE_BOUNDS[k]) for k in _RANGE_BOUNDS}
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
-        lim = cfg["limits"]
-        self.surface_limit = check_number("limits.surface_m", 0.5 * d.reference_span_m if lim["surface_m"] is None
-                                          else lim["surface_m"], 0.0, 1000.0)
-        self.seabed_limit = check_number("limits.seabed_m", 0.07 * radius if lim["seabed_m"] is None
-                                         else lim["seabed_m"], 0.0, 1000.0)
-        self.margin = check_number("limits.margin_m", 0.09 * radius if lim["margin_m"] is None
-                                   else lim["margin_m"], 0.0, 1000.0, lo_open=True)
+        self.surface_limit, self.seabed_limit, self.margin = depth_limits(d, cfg["limits"])
         st = cfg["stall"]
         rw = cfg["reward"]
         for k, v in rw.items():
@@ -129,9 +139,7 @@ class KiteBatch:
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
         self.path_width_deg = check_number("path.width_deg", cfg["path"]["width_deg"], 1.0, 170.0)
         self.path_height_deg = check_number("path.height_deg", cfg["path"]["height_deg"], 0.5, 80.0)
-        unknown = set(cfg["path"]) - {"width_deg", "height_deg"}
-        if unknown:
-            raise ValueError(f"path: unknown keys {sorted(unknown)}")
+        self.path_placement = check_choice("path.placement", cfg["path"]["placement"], ("low", "centre"))
 
         self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
         self.prm = self.plant.prm
@@ -174,6 +182,11 @@ class KiteBatch:
     @property
     def radius_m(self) -> float:
         return self.design.sphere_radius_m
+
+    def reference_path(self, water_depth_m: float) -> FigureEight:
+        """The reference figure eight of a kite in water of this depth."""
+        return FigureEight.fitted(self.radius_m, water_depth_m, self.surface_limit, self.seabed_limit, self.margin,
+                                  self.path_width_deg, self.path_height_deg, self.path_placement)
 
     # --- scenarios ------------------------------------------------------------------------------
     def draw_scenario(self, rng: np.random.Generator, options: dict | None = None) -> dict[str, Any]:
@@ -228,8 +241,7 @@ class KiteBatch:
         self.knots[i, knots.shape[0]:] = 0.0
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
-        path = FigureEight.fitted(self.radius_m, flow.water_depth_m, self.surface_limit, self.seabed_limit,
-                                  self.margin, self.path_width_deg, self.path_height_deg)
+        path = self.reference_path(flow.water_depth_m)
         ks[:] = 0.0
         ks[_envcore.KS_X:_envcore.KS_X + 13] = x0
         self.ends[i] = _envcore.END_NONE

@@ -143,16 +143,24 @@ class FigureEight:
 
     @classmethod
     def fitted(cls, radius_m: float, water_depth_m: float, surface_limit_m: float, seabed_limit_m: float,
-               margin_m: float, width_deg: float, height_deg: float) -> FigureEight:
-        """A figure eight centred in the usable elevation band between the depth limits, its height
-        reduced if the band is narrower (the limits plus ``margin_m`` on each side)."""
+               margin_m: float, width_deg: float, height_deg: float, placement: str = "low") -> FigureEight:
+        """A figure eight in the elevation band between the depth limits (each plus ``margin_m``),
+        its height reduced if the band is narrower. ``placement`` "low" puts its lowest point on the
+        band's floor (more power: the flow normal to the tether grows as the elevation falls),
+        "centre" centres it in the band."""
         lo_h = seabed_limit_m + margin_m
         hi_h = min(water_depth_m - surface_limit_m - margin_m, radius_m * math.sin(math.radians(80)))
         if hi_h <= lo_h:
             raise ValueError(f"depth limits: the band between {lo_h:.1f} m and {hi_h:.1f} m above the seabed "
                              "leaves no room for a figure eight")
+        if placement not in ("low", "centre"):
+            raise ValueError(f"path.placement: {placement!r} is not one of ['low', 'centre']")
         el_lo = math.degrees(math.asin(min(lo_h / radius_m, 1.0)))
         el_hi = math.degrees(math.asin(min(hi_h / radius_m, 1.0)))
-        half_h = math.degrees(_half_extents(width_deg, min(height_deg, 0.95 * width_deg))[1])
+        height = min(height_deg, 0.95 * width_deg)
+        half_h = math.degrees(_half_extents(width_deg, height)[1])
         scale = min(1.0, 0.5 * (el_hi - el_lo) / half_h)
-        return cls(0.0, 0.5 * (el_lo + el_hi), width_deg, min(height_deg * scale, 0.95 * width_deg))
+        height *= scale
+        half_h *= scale
+        centre = el_lo + half_h if placement == "low" else 0.5 * (el_lo + el_hi)
+        return cls(0.0, centre, width_deg, height)

@@ -1,12 +1,17 @@
-"""Simulate a design in a flow with a constant rudder and plot it in the manner of the thesis.
+"""Simulate a kite and plot it in the manner of the thesis.
 
-    python scripts/simulate.py                                  # deep_green, 1.6 m/s, 15 deg rudder
-    python scripts/simulate.py --design ncsu_fullscale --rudder-deg 10 --duration 300
+    python scripts/simulate.py                                  # the baseline figure eight (main job)
+    python scripts/simulate.py --design ncsu_fullscale --speed 2.0 --duration 600
+    python scripts/simulate.py --rudder-deg 15                  # constant rudder (thesis figs 8.5-8.8)
     python scripts/simulate.py --case flying-square-tide        # thesis fig 7.4
 
-Writes to ``--out`` (default ``out/simulate/<case>``): ``trajectory.png`` (3-D with the tether
-sphere, seabed and surface; figs 8.1, 8.2, 8.4), ``time_series.png`` (alpha, sideslip, speed,
-power, tension, rudder; figs 8.5-8.8), ``position.png`` (fig 7.4), ``trajectory.npz``,
+By default the baseline figure-eight controller flies the design in TidalKite-v0 (the scenario
+of the flags; defaults: deep_green, 1.6 m/s towards 200 deg, 8 % turbulence, 100 m of water,
+start 50 m deep, 300 s) and the benchmark harness measures it; ``--rudder-deg`` flies the plant
+at a constant rudder instead. Writes to ``--out`` (default ``out/simulate/<case>``):
+``trajectory.png`` (3-D with the tether sphere, seabed and surface, from above, and on the
+sphere against the reference figure eight; figs 8.1-8.4), ``time_series.png`` (alpha, sideslip,
+speed, power, tension, rudder; figs 8.5-8.8), ``position.png`` (fig 7.4), ``trajectory.npz``,
 ``trajectory.csv`` and ``metrics.json``.
 """
 
@@ -21,7 +26,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from agents import make_agent
 from kite_env import KitePlant, TidalFlow, simulate
+from kite_env.benchmark import run_episode
+from kite_env.frames import sphere_position
 from kite_env.plots import position_history_figure, time_series_figure, trajectory_figure
 
 CASES = {
@@ -55,47 +63,72 @@ def metrics(traj, design) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", choices=sorted(CASES), help="a predefined case (overrides the flags below)")
+    ap.add_argument("--agent", default="baseline", choices=("baseline", "constant", "random"))
     ap.add_argument("--design", default="deep_green")
     ap.add_argument("--speed", type=float, default=1.6, help="flow speed, m/s")
-    ap.add_argument("--direction-deg", type=float, default=0.0, help="flow direction (towards), deg")
+    ap.add_argument("--direction-deg", type=float, default=200.0, help="flow direction (towards), deg")
+    ap.add_argument("--turbulence", type=float, default=0.08, help="turbulence intensity")
     ap.add_argument("--water-depth", type=float, default=100.0, help="m")
     ap.add_argument("--depth", type=float, default=50.0, help="start depth below the surface, m")
-    ap.add_argument("--rudder-deg", type=float, default=15.0, help="constant rudder command, deg")
-    ap.add_argument("--duration", type=float, default=120.0, help="s")
-    ap.add_argument("--dt", type=float, default=0.1, help="control period, s")
+    ap.add_argument("--rudder-deg", type=float, default=None, help="fly the plant at this constant rudder, deg")
+    ap.add_argument("--duration", type=float, default=300.0, help="s")
+    ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
 
-    if args.case:
-        c = CASES[args.case]
-        flow = TidalFlow(speed=c["speed"], amplitude=c["amplitude"], period_s=c["period_s"], phase_deg=c["phase_deg"],
-                         direction_deg=c["direction_deg"], ebb_direction_deg=c["ebb_direction_deg"],
-                         water_depth_m=c["water_depth_m"])
-        design, depth, rudder, duration, stop_on = c["design"], c["depth"], c["rudder_deg"], c["duration"], c["stop_on"]
-        name = args.case
+    reference = None
+    if args.case or args.rudder_deg is not None:
+        if args.case:
+            c = CASES[args.case]
+            flow = TidalFlow(speed=c["speed"], amplitude=c["amplitude"], period_s=c["period_s"],
+                             phase_deg=c["phase_deg"], direction_deg=c["direction_deg"],
+                             ebb_direction_deg=c["ebb_direction_deg"], water_depth_m=c["water_depth_m"])
+            design, depth, rudder, duration, stop_on = c["design"], c["depth"], c["rudder_deg"], c["duration"], c["stop_on"]
+            name = args.case
+        else:
+            flow = TidalFlow(speed=args.speed, direction_deg=args.direction_deg, water_depth_m=args.water_depth,
+                             turbulence_intensity=args.turbulence, seed=args.seed)
+            design, depth, rudder, duration, stop_on = (args.design, args.depth, args.rudder_deg, args.duration,
+                                                        ("seabed", "surface"))
+            name = f"{design}_rudder{rudder:g}"
+        plant = KitePlant(design, flow)
+        cmd = math.radians(rudder)
+        n = int(round(duration / 0.1))
+        with tqdm(total=n, desc=f"simulating {name}", unit="step") as bar:
+            traj = simulate(plant, plant.initial_state(depth), lambda t, x, loads: cmd, duration, 0.1, stop_on=stop_on,
+                            progress=lambda k, total: bar.update(1))
+        kite = plant.design
+        title = f"{kite.name}: flow {flow.speed:g}+{flow.amplitude:g} m/s, rudder {rudder:g} deg"
+        m = metrics(traj, kite)
     else:
-        flow = TidalFlow(speed=args.speed, direction_deg=args.direction_deg, water_depth_m=args.water_depth)
-        design, depth, rudder, duration, stop_on = args.design, args.depth, args.rudder_deg, args.duration, ("seabed", "surface")
-        name = f"{design}_rudder{rudder:g}"
+        name = f"{args.design}_{args.agent}"
+        scenario = {"name": name, "design": args.design, "depth": args.depth, "duration_s": args.duration,
+                    "seed": args.seed, "flow": {"speed": args.speed, "direction_deg": args.direction_deg,
+                                                "turbulence_intensity": args.turbulence,
+                                                "water_depth_m": args.water_depth}}
+        agent = make_agent(args.agent, design=args.design)
+        with tqdm(total=1, desc=f"{args.agent} on {args.design}", unit="episode") as bar:
+            result = run_episode(agent, scenario, keep_trajectory=True)
+            bar.update(1)
+        tr = result.pop("trajectory")
+        traj = tr["plant"]
+        from kite_env import load_design
+
+        kite = load_design(args.design)
+        reference = np.array([sphere_position(a, e, kite.sphere_radius_m, traj.flow_direction_rad)
+                              for a, e in tr["path"].points(400)])
+        title = (f"{kite.name}, {args.agent}: {args.speed:g} m/s, {result['mean_power_w'] / 1e3:.0f} kW, "
+                 f"Loyd efficiency {result['loyd_efficiency']:.2f}, {result['cycles']} cycles")
+        m = {**metrics(traj, kite), **result}
     out = args.out or Path("out/simulate") / name
     out.mkdir(parents=True, exist_ok=True)
-
-    plant = KitePlant(design, flow)
-    x0 = plant.initial_state(depth)
-    cmd = math.radians(rudder)
-    n = int(round(duration / args.dt))
-    with tqdm(total=n, desc=f"simulating {name}", unit="step") as bar:
-        traj = simulate(plant, x0, lambda t, x, loads: cmd, duration, args.dt, stop_on=stop_on,
-                        progress=lambda k, total: bar.update(1))
-    title = f"{plant.design.name}: flow {flow.speed:g}+{flow.amplitude:g} m/s, rudder {rudder:g} deg"
-    figs = {"trajectory.png": trajectory_figure(traj, plant.design, title),
-            "time_series.png": time_series_figure(traj, plant.design, title),
+    figs = {"trajectory.png": trajectory_figure(traj, kite, title, reference=reference),
+            "time_series.png": time_series_figure(traj, kite, title),
             "position.png": position_history_figure(traj, title)}
     for fname, fig in figs.items():
         fig.savefig(out / fname, dpi=110)
     traj.save_npz(out / "trajectory.npz")
     traj.save_csv(out / "trajectory.csv")
-    m = metrics(traj, plant.design)
     (out / "metrics.json").write_text(json.dumps(m, indent=1) + "\n")
     print(json.dumps({k: v for k, v in m.items() if k != "events"}, indent=1))
     for e in traj.events:

@@ -1,0 +1,240 @@
+"""One benchmark harness for every controller (DESIGN.md 14).
+
+A scenario is a dict: ``{"design": "deep_green", "flow": {...TidalFlow keywords...}, "depth": 50.0,
+"duration_s": 300.0, "seed": 3}`` (optionally ``"env": {...env keywords...}`` and ``"name"``); a suite
+a list of them, or the name of a TOML file in ``configs/benchmark/``. An agent is anything with
+SB3's ``predict(obs, state, episode_start, deterministic) -> (action, state)``, or a callable
+``design_name -> agent`` for suites that span designs.
+
+Metrics of an episode: ``mean_power_w`` (over the time flown), ``loyd_power_w`` (Loyd's limit at
+the cube-mean flow speed the kite saw) and ``loyd_efficiency``, ``cycles`` (complete figure
+eights, from the alternation of the turn direction), ``path_error_rms_deg`` (to the env's
+reference figure eight), ``peak_tension_n``, ``rudder_travel_rad``, ``terminated``,
+``termination_reason``, ``envelope_exceeded_fraction`` (time with the response surface clamped:
+power earned there is a flaw of the model, not of the flying) and more.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kite_env._config import load_toml, resolve_config
+from kite_env.env import TidalKiteEnv
+from kite_env.path import FigureEight
+from kite_env.simulation import Trajectory
+from kite_env.trim import glide_figures, loyd_power_w
+
+SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env"}
+SWING_RAD = math.radians(150.0)     # a turn of the course must exceed this to count as a lobe
+
+
+def count_cycles(course_rad: np.ndarray, swing_rad: float = SWING_RAD) -> int:
+    """Complete figure-eight cycles in a course history.
+
+    A figure eight turns one way round one lobe and the other way round the other, so its
+    unwrapped course swings back and forth (by about 270 deg per lobe for a lemniscate). A swing
+    ends where the course reverses and then moves back by at least ``swing_rad``; two swings make
+    a cycle, and the last swing counts once it has gone ``swing_rad`` past its start. A circle
+    (always the same way round) makes no cycle.
+    """
+    u = np.unwrap(np.asarray(course_rad, dtype=float))
+    if u.size < 2:
+        return 0
+    reversals = 0
+    trend = 0
+    hi = lo = ext = u[0]
+    for v in u[1:]:
+        if trend == 0:
+            hi, lo = max(hi, v), min(lo, v)
+            if v - lo > swing_rad:
+                trend, ext = 1, v
+            elif hi - v > swing_rad:
+                trend, ext = -1, v
+        elif trend == 1:
+            if v > ext:
+                ext = v
+            elif ext - v > swing_rad:
+                reversals, trend, ext = reversals + 1, -1, v
+        else:
+            if v < ext:
+                ext = v
+            elif v - ext > swing_rad:
+                reversals, trend, ext = reversals + 1, 1, v
+    return (reversals + 1) // 2 if trend != 0 else 0
+
+
+def path_error_deg(azimuth: np.ndarray, elevation: np.ndarray, path: FigureEight, samples: int = 3600) -> np.ndarray:
+    """Great-circle distance (deg) from each sample to the nearest of ``samples`` points of the path
+    (resolution: half their spacing, under 0.03 deg for a 60 x 24 deg figure eight)."""
+    p = path.points(samples)
+    sp, cp = np.sin(p[:, 1]), np.cos(p[:, 1])
+    az, el = np.asarray(azimuth, dtype=float), np.asarray(elevation, dtype=float)
+    out = np.empty(az.shape)
+    for i in range(0, az.size, 256):
+        lam, phi = az[i:i + 256, None], el[i:i + 256, None]
+        c = np.sin(phi) * sp + np.cos(phi) * cp * np.cos(lam - p[None, :, 0])
+        out[i:i + 256] = np.arccos(np.clip(c, -1.0, 1.0)).min(axis=1)
+    return np.degrees(out)
+
+
+def load_suite(name_or_path: str | Path) -> list[dict]:
+    """The scenarios of a suite file (``[defaults]`` merged into each ``[[scenarios]]``)."""
+    path = resolve_config(name_or_path, "benchmark")
+    cfg = load_toml(path)
+    defaults = cfg.get("defaults", {})
+    out = []
+    for i, sc in enumerate(cfg.get("scenarios", [])):
+        merged = {**copy.deepcopy(defaults), **sc}
+        if isinstance(defaults.get("flow"), dict) and isinstance(sc.get("flow"), dict):
+            merged["flow"] = {**defaults["flow"], **sc["flow"]}
+        merged.setdefault("name", f"{path.stem}-{i:02d}")
+        out.append(check_scenario(merged))
+    if not out:
+        raise ValueError(f"{path}: no [[scenarios]]")
+    return out
+
+
+def check_scenario(sc: dict) -> dict:
+    unknown = set(sc) - SCENARIO_KEYS
+    if unknown:
+        raise ValueError(f"scenario {sc.get('name', '?')}: unknown keys {sorted(unknown)}; allowed {sorted(SCENARIO_KEYS)}")
+    for key in ("design", "flow", "depth"):
+        if key not in sc:
+            raise ValueError(f"scenario {sc.get('name', '?')}: missing {key!r}")
+    return sc
+
+
+def _agent_for(agent, design: str):
+    return agent if hasattr(agent, "predict") else agent(design)
+
+
+def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[str, Any]:
+    """Fly one scenario with an agent and measure it; see the module docstring."""
+    sc = check_scenario(dict(scenario))
+    duration = float(sc.get("duration_s", 300.0))
+    env = TidalKiteEnv(design=sc["design"], episode_length_s=duration, **sc.get("env", {}))
+    ctl = _agent_for(agent, env.design.name)
+    obs, info = env.reset(seed=int(sc.get("seed", 0)), options={"flow": sc["flow"], "depth": float(sc["depth"])})
+    n = env.batch.max_steps
+    rec = {k: np.zeros(n + 1) for k in ("t_s", "azimuth", "elevation", "course", "power_w", "tension_n",
+                                         "rudder_rad", "depth_m", "flow_speed_m_s", "reward", "envelope")}
+
+    def record(k, o, inf, r):
+        rec["t_s"][k] = inf["t_s"]
+        rec["azimuth"][k] = o[0]
+        rec["elevation"][k] = o[1]
+        rec["course"][k] = math.atan2(o[4], o[5])
+        rec["power_w"][k] = inf["power_w"]
+        rec["tension_n"][k] = inf["tension_n"]
+        rec["rudder_rad"][k] = inf["rudder_rad"]
+        rec["depth_m"][k] = inf["depth_m"]
+        rec["flow_speed_m_s"][k] = inf["flow_speed_m_s"]
+        rec["reward"][k] = r
+        rec["envelope"][k] = inf["hydro_envelope_exceeded"]
+
+    record(0, obs, info, 0.0)
+    b = env.batch
+    xs = np.zeros((n + 1, 13))
+    auxs = np.zeros((n + 1, b.aux.shape[1]))
+    cmds = np.zeros(n + 1)
+    xs[0], auxs[0] = b.kites[0, :13], b.aux[0]
+    state = None
+    terminated = truncated = False
+    k = 0
+    reason = ""
+    while not (terminated or truncated):
+        action, state = ctl.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        k += 1
+        record(k, obs, info, reward)
+        xs[k], auxs[k], cmds[k - 1] = b.kites[0, :13], b.aux[0], float(np.ravel(action)[0])
+        reason = info["termination_reason"]
+    cmds[k] = cmds[k - 1] if k else 0.0
+    rec = {key: v[: k + 1] for key, v in rec.items()}
+    design = env.design
+    path = env.batch.paths[0]
+    out = {"scenario": sc.get("name", ""),
+           **episode_metrics(rec, design, path, env.batch.dt, env.batch.flows[0].water_depth_m, terminated, truncated,
+                             reason)}
+    if keep_trajectory:
+        flow = env.batch.flows[0]
+        plant_traj = Trajectory(rec["t_s"], xs[: k + 1], rec["rudder_rad"], cmds[: k + 1] * design.rudder.max_deflection_rad,
+                                auxs[: k + 1], flow.water_depth_m, flow.mean_direction_rad(0.0),
+                                [{"t": float(rec["t_s"][-1]), "kind": reason, "message": reason, "count": 1}]
+                                if terminated else [],
+                                {"design": design.name, "flow": repr(flow), "dt": env.batch.dt})
+        out["trajectory"] = {**rec, "path": path, "radius_m": design.sphere_radius_m, "plant": plant_traj}
+    env.close()
+    return out
+
+
+def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: float, water_depth_m: float,
+                    terminated: bool, truncated: bool, reason: str) -> dict[str, Any]:
+    """The metrics of a recorded episode: ``rec`` holds per-step ``t_s``, ``azimuth``, ``elevation``,
+    ``course`` (rad), ``power_w``, ``tension_n``, ``rudder_rad``, ``depth_m``, ``flow_speed_m_s``,
+    ``reward`` and ``envelope`` (1 where the response surface was clamped), sample 0 the reset."""
+    steps = len(rec["t_s"]) - 1
+    power = rec["power_w"][1:]
+    mean_power = float(np.mean(power)) if steps else 0.0
+    v_cube = float(np.mean(rec["flow_speed_m_s"][1:] ** 3)) ** (1.0 / 3.0) if steps else 0.0
+    loyd = float(loyd_power_w(design, v_cube, glide_figures(design)))
+    errors = path_error_deg(rec["azimuth"], rec["elevation"], path)
+    return {
+        "design": design.name,
+        "flow_speed_m_s": v_cube,
+        "duration_s": float(rec["t_s"][-1]),
+        "mean_power_w": mean_power,
+        "energy_kwh": float(np.sum(power) * dt / 3.6e6),
+        "loyd_power_w": loyd,
+        "loyd_efficiency": mean_power / loyd if loyd > 0 else 0.0,
+        "cycles": count_cycles(rec["course"]),
+        "path_error_rms_deg": float(np.sqrt(np.mean(errors**2))),
+        "peak_tension_n": float(rec["tension_n"].max()),
+        "breaking_load_n": design.tether.breaking_load_n,
+        "rudder_travel_rad": float(np.sum(np.abs(np.diff(rec["rudder_rad"])))),
+        "min_depth_m": float(rec["depth_m"].min()),
+        "max_depth_m": float(rec["depth_m"].max()),
+        "water_depth_m": float(water_depth_m),
+        "envelope_exceeded_fraction": float(np.mean(rec["envelope"][1:])) if steps else 0.0,
+        "return": float(np.sum(rec["reward"])),
+        "terminated": bool(terminated),
+        "truncated": bool(truncated),
+        "termination_reason": reason,
+    }
+
+
+def run_suite(agent, suite: str | Path | Iterable[dict], progress: Callable | None = None,
+              keep_trajectories: bool = False) -> list[dict]:
+    """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios)."""
+    scenarios = load_suite(suite) if isinstance(suite, str | Path) else [check_scenario(dict(s)) for s in suite]
+    results = []
+    for sc in scenarios:
+        results.append(run_episode(agent, sc, keep_trajectory=keep_trajectories))
+        if progress is not None:
+            progress(sc)
+    return results
+
+
+AGGREGATE = ("mean_power_w", "loyd_efficiency", "cycles", "path_error_rms_deg", "peak_tension_n",
+             "rudder_travel_rad", "envelope_exceeded_fraction")
+
+
+def aggregate(results: list[dict]) -> dict[str, Any]:
+    """Means over the scenarios, the termination rate and the reasons."""
+    out: dict[str, Any] = {k: float(np.mean([r[k] for r in results])) for k in AGGREGATE}
+    out["peak_tension_max_n"] = float(max(r["peak_tension_n"] for r in results))
+    out["min_cycles"] = int(min(r["cycles"] for r in results))
+    out["termination_rate"] = float(np.mean([r["terminated"] for r in results]))
+    reasons: dict[str, int] = {}
+    for r in results:
+        if r["terminated"]:
+            reasons[r["termination_reason"]] = reasons.get(r["termination_reason"], 0) + 1
+    out["termination_reasons"] = reasons
+    out["scenarios"] = len(results)
+    return out

@@ -1,0 +1,134 @@
+"""Tune the baseline figure-eight controller of a design and write ``configs/baseline/<design>.toml``.
+
+    python scripts/tune_baseline.py deep_green [--quick]
+
+The method, which the written config records with its figures:
+
+1. Identify the turn-rate law ``chi_dot = -c1 v_a (delta - c0)``: constant-rudder circles at three
+   flow speeds and six rudder angles in deep water, the steady course rate and apparent speed
+   averaged after the transient, ``c1`` and ``c0`` by least squares.
+2. Choose the look-ahead distance and the course PID's gains by a grid search on tuning scenarios
+   (flows, depths, directions and seeds of their own, none of the benchmark suites'): the
+   configuration with the highest mean power among those that never terminate, complete at
+   least 3 cycles and keep at least ``--clearance`` m inside the seabed and surface limits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from agents.baseline import FigureEightController, default_config
+from kite_env import KitePlant, TidalFlow, load_design, simulate
+from kite_env._config import configs_dir
+from kite_env.batch import default_config as env_default_config
+from kite_env.batch import depth_limits
+from kite_env.benchmark import run_episode
+
+TUNING_SCENARIOS = [   # not in any benchmark suite
+    {"flow": {"speed": 1.2, "direction_deg": 15.0, "turbulence_intensity": 0.05, "water_depth_m": 95.0}, "depth": 45.0,
+     "seed": 1001},
+    {"flow": {"speed": 1.8, "direction_deg": 160.0, "turbulence_intensity": 0.08, "shear_exponent": 0.1,
+              "water_depth_m": 110.0}, "depth": 55.0, "seed": 1002},
+    {"flow": {"speed": 2.3, "direction_deg": 280.0, "turbulence_intensity": 0.03, "water_depth_m": 100.0}, "depth": 60.0,
+     "seed": 1003},
+]
+GRID = {                # the look-ahead guidance along the env's reference figure eight
+    "lookahead_deg": (5.0, 8.0, 12.0),
+    "kp": (0.8, 1.5, 2.5),
+    "ki": (0.0, 0.1),
+    "kd": (0.0, 0.1, 0.2),
+}
+
+
+def identify_turn_law(design, flows=(1.2, 1.8, 2.4), rudders_deg=(-15, -10, -5, 5, 10, 15), settle_s=40.0,
+                      duration_s=90.0, progress=None):
+    """Least-squares ``c1``, ``c0`` of ``chi_dot = -c1 v_a (delta - c0)`` and the fit's R^2."""
+    rows, rates = [], []
+    for v, d in itertools.product(flows, rudders_deg):
+        plant = KitePlant(design, TidalFlow(speed=v, water_depth_m=min(1000.0, 3.0 * design.sphere_radius_m)))
+        x0 = plant.initial_state(plant.flow.water_depth_m - 0.4 * design.sphere_radius_m)
+        delta = math.radians(d)
+        traj = simulate(plant, x0, lambda t, x, loads, delta=delta: delta, duration_s, stop_on=())
+        keep = traj.t > settle_s
+        course = np.unwrap(traj.sphere["course"][keep])
+        rate = np.polyfit(traj.t[keep], course, 1)[0]
+        v_a = float(traj.loads["speed"][keep].mean())
+        rows.append([-v_a * delta, v_a])            # rate = c1 * (-v_a delta) + (c1 c0) * v_a
+        rates.append(rate)
+        if progress is not None:
+            progress()
+    a, b = np.array(rows), np.array(rates)
+    (c1, c1c0), *_ = np.linalg.lstsq(a, b, rcond=None)
+    pred = a @ np.array([c1, c1c0])
+    r2 = 1.0 - float(np.sum((b - pred) ** 2) / np.sum((b - b.mean()) ** 2))
+    return float(c1), float(c1c0 / c1), r2
+
+
+def score(design, config, clearance_m):
+    """Mean power over the tuning scenarios, or -inf if any terminates or comes too close."""
+    surface, seabed, _ = depth_limits(design, env_default_config()["limits"])
+    agent = FigureEightController(design, config)
+    powers = []
+    for sc in TUNING_SCENARIOS:
+        r = run_episode(agent, {**sc, "design": design.name, "duration_s": 300.0})
+        too_close = r["min_depth_m"] < surface + clearance_m or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m
+        if r["terminated"] or too_close or r["cycles"] < 3:
+            return -math.inf, r
+        powers.append(r["mean_power_w"])
+    return float(np.mean(powers)), None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("design")
+    ap.add_argument("--clearance", type=float, default=2.0, help="m kept inside the depth limits")
+    ap.add_argument("--quick", action="store_true", help="a coarser grid (for trying the script)")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    design = load_design(args.design)
+    t0 = time.perf_counter()
+    with tqdm(total=18, desc="identifying the turn-rate law", unit="circle") as bar:
+        c1, c0, r2 = identify_turn_law(design, progress=lambda: bar.update(1))
+    print(f"turn-rate law: c1 = {c1:.4f} rad/m, c0 = {math.degrees(c0):.3f} deg, R^2 = {r2:.4f}")
+    grid = {k: v[::2] for k, v in GRID.items()} if args.quick else GRID
+    keys = list(grid)
+    best, best_cfg = -math.inf, None
+    combos = list(itertools.product(*grid.values()))
+    for values in tqdm(combos, desc="grid search", unit="config"):
+        cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "guidance": "lookahead"}
+        s, _ = score(design, cfg, args.clearance)
+        if s > best:
+            best, best_cfg = s, cfg
+    if best_cfg is None:
+        print("no configuration of the grid flies every tuning scenario", file=sys.stderr)
+        return 1
+    minutes = (time.perf_counter() - t0) / 60.0
+    defaults = default_config()
+    tuning = (f"scripts/tune_baseline.py {args.design}{' --quick' if args.quick else ''}: turn-rate law from 18 "
+              f"constant-rudder circles (R^2 {r2:.3f}); grid of {len(combos)} over {', '.join(keys)} on "
+              f"{len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, {args.clearance:g} m inside "
+              f"the limits), best mean power {best / 1e3:.0f} kW; {minutes:.1f} min")
+    lines = [f"# Baseline figure-eight controller of {design.name}, written by scripts/tune_baseline.py.",
+             f"# {tuning}", 'mode = "figure_eight"', 'guidance = "lookahead"']
+    for k in ("c1", "c0", *keys):
+        lines.append(f"{k} = {best_cfg[k]:.6g}")
+    for k in ("window", "authority"):
+        lines.append(f"{k} = {defaults[k]:.6g}")
+    lines.append(f'tuning = "{tuning}"')
+    out = args.out or Path(configs_dir()) / "baseline" / f"{design.name}.toml"
+    out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
