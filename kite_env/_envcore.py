@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from kite_env import _core
@@ -27,7 +26,9 @@ KS_STEP = 15          # steps taken this episode
 KS_STALL = 16         # time spent stalled, s
 KS_PATH_S = 17        # last path parameter (track task)
 KS_PATH = 18          # 4: the kite's reference figure eight, azimuth and elevation of its centre, a, b (rad)
-KS_SIZE = 22
+KS_COURSE = 22        # the course at the last step, rad
+KS_TWIST = 23         # the tether's accumulated twist: the net turning of the course, rad
+KS_SIZE = 24
 
 # env parameters
 E_DT, E_MAX_STEPS = 0, 2
@@ -37,33 +38,35 @@ E_TENSION_FRAC = 9
 E_W_POWER, E_W_DEPTH, E_W_TENSION, E_W_RATE, E_W_TERMINAL, E_W_TRACK = 10, 11, 12, 13, 14, 15
 E_TASK = 16           # 0 power, 1 track
 E_TRACK_SIGMA = 17
-E_SIZE = 18
+E_MAX_TWIST = 18      # rad of accumulated twist that ends the episode
+E_W_ENVELOPE = 19     # penalty per step with the response surface's inputs clamped
+E_SIZE = 20
 
 # observation
 O_AZIMUTH, O_ELEVATION, O_AZ_SPEED, O_EL_SPEED = 0, 1, 2, 3
 O_SIN_COURSE, O_COS_COURSE, O_SPEED_RATIO = 4, 5, 6
 O_ALPHA, O_BETA, O_P, O_Q, O_R = 7, 8, 9, 10, 11
-O_TENSION, O_RUDDER, O_SURFACE_MARGIN, O_SEABED_MARGIN, O_FLOW_SPEED = 12, 13, 14, 15, 16
-O_POWER_SIZE = 17
-O_PATH_ERROR, O_SIN_COURSE_ERROR, O_COS_COURSE_ERROR = 17, 18, 19
-O_TRACK_SIZE = 20
+O_TENSION, O_RUDDER, O_SURFACE_MARGIN, O_SEABED_MARGIN, O_FLOW_SPEED, O_TWIST = 12, 13, 14, 15, 16, 17
+O_POWER_SIZE = 18
+O_PATH_ERROR, O_SIN_COURSE_ERROR, O_COS_COURSE_ERROR = 18, 19, 20
+O_TRACK_SIZE = 21
 # bounds of each entry: exact where the quantity is bounded, otherwise wide physical limits to
 # which the observation is clipped (a kite beyond them is far outside its flight envelope)
 _PI = math.pi
 OBS_LOW = (-_PI, -0.5 * _PI, -100.0, -100.0, -1.0, -1.0, 0.0, -_PI, -0.5 * _PI, -10.0, -10.0, -10.0, 0.0, -1.0,
-           -2.0, -2.0, 0.0, -_PI, -1.0, -1.0)
+           -2.0, -2.0, 0.0, -10.0, -_PI, -1.0, -1.0)
 OBS_HIGH = (_PI, 0.5 * _PI, 100.0, 100.0, 1.0, 1.0, 100.0, _PI, 0.5 * _PI, 10.0, 10.0, 10.0, 10.0, 1.0,
-            2.0, 2.0, 10.0, _PI, 1.0, 1.0)
+            2.0, 2.0, 10.0, 10.0, _PI, 1.0, 1.0)
 
 # info written by the kernel, one row per kite, in this order
 INFO_KEYS = ("t_s", "power_w", "tension_n", "alpha", "beta", "speed_m_s", "depth_m", "height_m", "rudder_rad",
-             "flow_speed_m_s", "flow_direction_deg")
+             "flow_speed_m_s", "flow_direction_deg", "tether_twist_turns")
 I_CLAMPED = len(INFO_KEYS)     # the hydrodynamic envelope flag, kept as a float in the buffer
 I_SIZE = I_CLAMPED + 1
 
 # episode end
-END_NONE, END_SEABED, END_SURFACE, END_TETHER, END_NON_FINITE, END_STALL = 0, 1, 2, 3, 4, 5
-END_REASONS = ("", "seabed", "surface", "tether_break", "non_finite", "stall")
+END_NONE, END_SEABED, END_SURFACE, END_TETHER, END_NON_FINITE, END_STALL, END_TWIST = 0, 1, 2, 3, 4, 5, 6
+END_REASONS = ("", "seabed", "surface", "tether_break", "non_finite", "stall", "tether_twist")
 
 MIN_REFERENCE_SPEED = 0.1      # m/s: flow speed floor of the speed ratios (slack water)
 # the env's flows are parametric (site tables are for KitePlant and simulate): constant placeholders
@@ -113,6 +116,13 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, global_path_search):
     obs[O_SURFACE_MARGIN] = (depth - ep[E_SURFACE]) / water
     obs[O_SEABED_MARGIN] = (height - ep[E_SEABED]) / water
     obs[O_FLOW_SPEED] = flow_speed
+    # the tether twists with the net turning of the kite: figure eights unwind it, loops wind it up
+    if global_path_search:
+        ks[KS_TWIST] = 0.0
+    else:
+        ks[KS_TWIST] += math.atan2(math.sin(course - ks[KS_COURSE]), math.cos(course - ks[KS_COURSE]))
+    ks[KS_COURSE] = course
+    obs[O_TWIST] = ks[KS_TWIST] / (2.0 * _PI)
     dist = 0.0
     course_err = 0.0
     if ep[E_TASK] == 1.0:
@@ -140,6 +150,7 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, global_path_search):
     info[8] = ks[KS_DELTA]
     info[9] = flow_speed
     info[10] = math.degrees(math.atan2(fs, fc)) % 360.0
+    info[11] = ks[KS_TWIST] / (2.0 * _PI)
     info[I_CLAMPED] = aux[A_CLAMPED]
     return depth, height, v_ref, dist, course_err
 
@@ -188,6 +199,8 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
             end = END_TETHER
         elif ks[KS_STALL] >= ep[E_STALL_TIME]:
             end = END_STALL
+        elif abs(ks[KS_TWIST]) > ep[E_MAX_TWIST]:
+            end = END_TWIST
 
     zone = ep[E_ZONE]
     near_surface = max(0.0, 1.0 - (depth - ep[E_SURFACE]) / zone)
@@ -201,7 +214,7 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
     else:
         gain = ep[E_W_POWER] * aux[A_POWER] / prm[_core.P_PRATED]
     reward = (gain - ep[E_W_DEPTH] * (near_surface * near_surface + near_seabed * near_seabed)
-              - ep[E_W_TENSION] * over * over - ep[E_W_RATE] * rate * rate)
+              - ep[E_W_TENSION] * over * over - ep[E_W_RATE] * rate * rate - ep[E_W_ENVELOPE] * aux[A_CLAMPED])
     if end != END_NONE:
         reward -= ep[E_W_TERMINAL]
     truncated = ks[KS_STEP] >= ep[E_MAX_STEPS]

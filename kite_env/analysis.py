@@ -211,7 +211,8 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
         "geometry": _relative_source(design.source),
         "date": _dt.date.today().isoformat(),
         "rudder_correction": f"increments scaled by the fin's 3-D/2-D lift-slope ratio {ratio:.3f} "
-                             f"({fin_info['fin_slope_3d_per_rad']:.3f} / {fin_info['section_slope_2d_per_rad']:.3f} per rad, "
+                             f"({fin_info['fin_slope_3d_per_rad']:.3f} / "
+                             f"{fin_info['section_slope_2d_per_rad']:.3f} per rad, "
                              f"Re {fin_info['reynolds']:.2e})",
         "side_force_correction": f"body-axis side force of surface {main_wing!r} held at its beta = 0 value",
         "damping_derivatives": damping_derivatives(design, main_wing),

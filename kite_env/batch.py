@@ -44,6 +44,7 @@ def default_config() -> dict[str, Any]:
             "surface_m": None,             # m, least depth below the surface; None: half the span
             "seabed_m": None,              # m, least height above the seabed; None: 0.07 x radius
             "margin_m": None,              # m, width of the penalised zone inside each limit; None: 0.09 x radius
+            "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
         },
         "stall": {
             "alpha_deg": 25.0,             # |alpha| beyond this ...
@@ -58,6 +59,7 @@ def default_config() -> dict[str, Any]:
             "over_tension": 1.0,           # x ((T/T_break - f)/(1 - f))^2 above the fraction f
             "tension_fraction": 0.8,
             "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
+            "envelope": 0.3,               # per step outside the hydrodynamic table (the model is not valid there)
             "termination": 10.0,           # once, when the episode terminates
         },
         "path": {                          # the reference figure eight (task "track", benchmark path error)
@@ -131,6 +133,8 @@ class KiteBatch:
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
         self.surface_limit, self.seabed_limit, self.margin = depth_limits(d, cfg["limits"])
+        self.max_twist_turns = check_number("limits.twist_turns", cfg["limits"]["twist_turns"], 0.0, 1000.0,
+                                            lo_open=True)
         st = cfg["stall"]
         rw = cfg["reward"]
         for k, v in rw.items():
@@ -162,6 +166,8 @@ class KiteBatch:
         ep[_envcore.E_W_TRACK] = rw["track"]
         ep[_envcore.E_TASK] = 1.0 if self.task == "track" else 0.0
         ep[_envcore.E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
+        ep[_envcore.E_MAX_TWIST] = 2.0 * math.pi * self.max_twist_turns
+        ep[_envcore.E_W_ENVELOPE] = rw["envelope"]
         self.ep = ep
         self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" else _envcore.O_POWER_SIZE
         n = self.n
@@ -216,7 +222,8 @@ class KiteBatch:
         if "flow" in options:
             given = dict(options["flow"])
             if "site" in given:
-                raise ValueError("reset options: flow 'site' tables are supported by KitePlant and simulate, not the env")
+                raise ValueError("reset options: flow 'site' tables are supported by KitePlant and simulate, "
+                                 "not the env")
             flow_kwargs = {"seed": seed, **given}
         flow = TidalFlow.from_config(flow_kwargs)
         water = flow.water_depth_m

@@ -103,7 +103,8 @@ def load_suite(name_or_path: str | Path) -> list[dict]:
 def check_scenario(sc: dict) -> dict:
     unknown = set(sc) - SCENARIO_KEYS
     if unknown:
-        raise ValueError(f"scenario {sc.get('name', '?')}: unknown keys {sorted(unknown)}; allowed {sorted(SCENARIO_KEYS)}")
+        raise ValueError(f"scenario {sc.get('name', '?')}: unknown keys {sorted(unknown)}; "
+                         f"allowed {sorted(SCENARIO_KEYS)}")
     for key in ("design", "flow", "depth"):
         if key not in sc:
             raise ValueError(f"scenario {sc.get('name', '?')}: missing {key!r}")
@@ -164,7 +165,8 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
                              reason)}
     if keep_trajectory:
         flow = env.batch.flows[0]
-        plant_traj = Trajectory(rec["t_s"], xs[: k + 1], rec["rudder_rad"], cmds[: k + 1] * design.rudder.max_deflection_rad,
+        plant_traj = Trajectory(rec["t_s"], xs[: k + 1], rec["rudder_rad"],
+                                cmds[: k + 1] * design.rudder.max_deflection_rad,
                                 auxs[: k + 1], flow.water_depth_m, flow.mean_direction_rad(0.0),
                                 [{"t": float(rec["t_s"][-1]), "kind": reason, "message": reason, "count": 1}]
                                 if terminated else [],

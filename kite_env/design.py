@@ -229,7 +229,8 @@ class KiteDesign:
                 sub_fields = {f.name for f in dataclasses.fields(current)}
                 unknown = set(value) - sub_fields
                 if unknown:
-                    raise ValueError(f"design override {key}: unknown fields {sorted(unknown)}; allowed: {sorted(sub_fields)}")
+                    raise ValueError(f"design override {key}: unknown fields {sorted(unknown)}; "
+                                     f"allowed: {sorted(sub_fields)}")
                 value = dataclasses.replace(current, **{k: _as_field(v) for k, v in value.items()})
             changes[key] = _as_field(value)
         return dataclasses.replace(self, **changes)
@@ -308,7 +309,8 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
     basis = _basis_from_config(cfg, path)
     name, rho, geometry = basis.name, basis.water_density_kg_m3, basis.geometry
     area, span, chord = basis.reference_area_m2, basis.reference_span_m, basis.reference_chord_m
-    mass, centre, inertia, breakdown = basis.mass_kg, basis.mass_centre_design_m, basis.inertia_kg_m2, basis.mass_breakdown
+    mass, centre, inertia, breakdown = (basis.mass_kg, basis.mass_centre_design_m, basis.inertia_kg_m2,
+                                        basis.mass_breakdown)
     trim_alpha = basis.trim_alpha_rad
 
     def body(v, field_name):                  # design frame -> body frame at the mass centre
@@ -362,7 +364,8 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
     rudder = RudderSpec(
         body(rcfg.get("position_m"), "rudder.position_m"),
         check_number("rudder.area_m2", rcfg.get("area_m2", 0.0), 0.0),
-        math.radians(check_number("rudder.max_deflection_deg", rcfg.get("max_deflection_deg"), 0.0, 45.0, lo_open=True)),
+        math.radians(check_number("rudder.max_deflection_deg", rcfg.get("max_deflection_deg"), 0.0, 45.0,
+                                  lo_open=True)),
         check_positive("rudder.time_constant_s", rcfg.get("time_constant_s", 0.1), 10.0),
         math.radians(check_positive("rudder.max_rate_deg_s", rcfg.get("max_rate_deg_s", 60.0), 600.0)),
     )

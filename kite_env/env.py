@@ -16,7 +16,8 @@ from kite_env.batch import KiteBatch, default_config
 def observation_space(task: str) -> spaces.Box:
     """The observation space of a task (the bounds the kernel clips to)."""
     n = _envcore.O_TRACK_SIZE if task == "track" else _envcore.O_POWER_SIZE
-    return spaces.Box(np.array(_envcore.OBS_LOW[:n], dtype=np.float32), np.array(_envcore.OBS_HIGH[:n], dtype=np.float32),
+    return spaces.Box(np.array(_envcore.OBS_LOW[:n], dtype=np.float32),
+                      np.array(_envcore.OBS_HIGH[:n], dtype=np.float32),
                       dtype=np.float32)
 
 
@@ -68,9 +69,10 @@ class TidalKiteEnv(gym.Env):
 
     ## Observation Space
 
-    `Box(float32)` of 17 entries (20 for the task `track`), flow-relative so that a policy
+    `Box(float32)` of 18 entries (21 for the task `track`), flow-relative so that a policy
     generalises over the flow direction. Unbounded quantities are clipped to wide limits (speed
-    ratios +-100, rates +-10 rad/s, tension ratio 10, margins +-2, flow speed 10 m/s). The sphere frame's x axis points downstream; azimuth is
+    ratios +-100, rates +-10 rad/s, tension ratio 10, margins +-2, flow speed 10 m/s, twist +-10).
+    The sphere frame's x axis points downstream; azimuth is
     positive to the right seen from the swivel, the course is measured from "up" (increasing
     elevation) towards "right". `V_f` is the mean flow speed at the kite (at least 0.1 m/s).
 
@@ -90,8 +92,9 @@ class TidalKiteEnv(gym.Env):
     | 14 | (depth below surface - surface limit) / water depth | - |
     | 15 | (height above seabed - seabed limit) / water depth | - |
     | 16 | mean flow speed V_f at the kite | m/s |
-    | 17 | signed distance to the reference path, + to its right (`track`) | rad |
-    | 18, 19 | sin, cos of the course error to the path (`track`) | - |
+    | 17 | tether twist: the net turning of the course since the reset | turns |
+    | 18 | signed distance to the reference path, + to its right (`track`) | rad |
+    | 19, 20 | sin, cos of the course error to the path (`track`) | - |
 
     ## Rewards
 
@@ -99,8 +102,9 @@ class TidalKiteEnv(gym.Env):
     `w_track * exp(-(d / sigma)^2) * (1 + cos(course error)) / 2`. Both minus the penalties
     `w_depth * (s_surface^2 + s_seabed^2)` with `s = max(0, 1 - margin / zone)` the intrusion into
     the zone inside each depth limit, `w_tension * max(0, (T/T_break - f)/(1 - f))^2`,
-    `w_rate * (rudder rate / max rate)^2`, and `w_terminal` once on termination. Weights in
-    `config["reward"]`.
+    `w_rate * (rudder rate / max rate)^2`, `w_envelope` per step with the hydrodynamic inputs
+    outside the coefficient table (where the model is extrapolated, so power earned there is not
+    to be trusted), and `w_terminal` once on termination. Weights in `config["reward"]`.
 
     ## Starting State
 
@@ -114,8 +118,10 @@ class TidalKiteEnv(gym.Env):
 
     Terminated when the kite goes below the seabed limit or above the surface limit, the tension
     exceeds the tether's breaking load, the state is not finite (the last finite state is kept),
-    or the kite stalls (|alpha| beyond `stall.alpha_deg`, or slower than `stall.speed_ratio` times
-    the flow, for `stall.time_s`); `info["termination_reason"]` names it. Truncated after
+    the kite stalls (|alpha| beyond `stall.alpha_deg`, or slower than `stall.speed_ratio` times
+    the flow, for `stall.time_s`), or the tether is twisted by more than `limits.twist_turns`
+    (loops flown one way round wind the tether and its power cable up; a figure eight unwinds
+    what it winds); `info["termination_reason"]` names it. Truncated after
     `episode_length_s` (`max_episode_steps` = 3000 steps of 0.1 s by default).
 
     ## Arguments

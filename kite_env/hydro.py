@@ -345,7 +345,8 @@ class ResponseSurface:
 
         ``rudder`` is the table's fifth parameter (:attr:`rudder_input`).
         """
-        a, b, v, r, d = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (alpha, beta, speed, yaw_rate, rudder)))
+        a, b, v, r, d = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                              for x in (alpha, beta, speed, yaw_rate, rudder)))
         out = np.empty(a.shape + (6,))
         clamped = np.empty(a.shape, dtype=np.bool_)
         _surface_eval_many(self.coef, np.array(self.shape, dtype=np.int64), self.envelope, self.span_m,

@@ -55,7 +55,8 @@ class Renderer:
         self._draw_scene(ax, b.radius_m, flow.water_depth_m, math.radians(direction))
         self.trace_line, = ax.plot([], [], [], color="tab:red", linewidth=1.0)
         self.tether_line, = ax.plot([], [], [], color="k", linewidth=0.8)
-        self.body_lines = [ax.plot([], [], [], color=c, linewidth=2.0)[0] for c in ("tab:green", "tab:orange", "tab:blue")]
+        self.body_lines = [ax.plot([], [], [], color=c, linewidth=2.0)[0]
+                           for c in ("tab:green", "tab:orange", "tab:blue")]
         self.text = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=9)
         ax.view_init(elev=18, azim=-60 + direction)
         self._scene_for = key

@@ -93,7 +93,8 @@ class Trajectory:
     def save_csv(self, path: str | Path) -> None:
         """One row per sample: time, state, rudder, the scalar loads and the flow (SI units, rad)."""
         loads = self.loads
-        names = (["t_s"] + [f"{n}" for n in ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")]
+        names = (["t_s"]
+                 + [f"{n}" for n in ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")]
                  + ["rudder_rad", "rudder_cmd_rad"] + list(SCALAR_LOADS) + ["depth_m", "flow_n", "flow_e", "flow_d"])
         cols = ([self.t] + [self.x[:, i] for i in range(13)] + [self.rudder, self.rudder_cmd]
                 + [loads[n].astype(float) for n in SCALAR_LOADS] + [loads["depth_m"]]
@@ -151,7 +152,8 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
                 found.append(("surface", f"the kite is {-(xs[k, 5] + water):.2f} m above the surface"))
             if aux[k, _core.A_TENSION] > breaking:
                 found.append(("tether_over_breaking_load",
-                              f"tension {aux[k, _core.A_TENSION] / 1e3:.0f} kN over the breaking load {breaking / 1e3:.0f} kN"))
+                              f"tension {aux[k, _core.A_TENSION] / 1e3:.0f} kN over the breaking load "
+                              f"{breaking / 1e3:.0f} kN"))
         stop = False
         for kind, msg in found:
             counts[kind] = counts.get(kind, 0) + 1

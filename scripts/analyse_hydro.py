@@ -26,7 +26,8 @@ def main(argv=None) -> int:
     ap.add_argument("design", help="built-in design name or path to a design .toml")
     ap.add_argument("--fit-only", action="store_true", help="refit the stored table, no AeroSandbox run")
     ap.add_argument("--tol", type=float, default=None,
-                    help="relative PRESS improvement an order must earn (default: the design's [hydro] fit_tol or 0.01)")
+                    help="relative PRESS improvement an order must earn "
+                         "(default: the design's [hydro] fit_tol or 0.01)")
     args = ap.parse_args(argv)
 
     basis = load_design_basis(args.design)

@@ -42,17 +42,21 @@ def report(design) -> str:
         f"| mass centre (design frame) | {np.round(design.mass_centre_design_m, 3).tolist()} m |",
         f"| centre of volume (from the mass centre) | {np.round(design.centre_of_volume_m, 3).tolist()} m |",
         f"| tether attachment (from the mass centre) | {np.round(t.attachment_m, 3).tolist()} m |",
-        f"| tether | {t.length_m:g} m, k = {t.stiffness_n_per_m / 1e3:,.0f} kN/m, c = {t.damping_n_s_per_m / 1e3:,.1f} kN s/m, "
+        f"| tether | {t.length_m:g} m, k = {t.stiffness_n_per_m / 1e3:,.0f} kN/m, "
+        f"c = {t.damping_n_s_per_m / 1e3:,.1f} kN s/m, "
         f"breaking {t.breaking_load_n / 1e3:,.0f} kN |",
         f"| tether drag (1/4 rule) | Cd {t.drag_coefficient:g} on {t.diameter_m:g} m: {t.drag_area_m2:.3f} m^2, "
         f"dCD = {tether_drag_coefficient(design):.4f} |",
-        f"| turbine | {design.turbine.count} x {design.turbine.diameter_m:g} m, CT {design.turbine.thrust_coefficient:g}, "
+        f"| turbine | {design.turbine.count} x {design.turbine.diameter_m:g} m, "
+        f"CT {design.turbine.thrust_coefficient:g}, "
         f"CP {design.turbine.power_coefficient:g}, rated {design.turbine.rated_power_w / 1e3:,.0f} kW; "
         f"thrust per qS {turbine_thrust_coefficient(design):.4f} |",
         f"| trim angle of attack | {math.degrees(design.trim_alpha_rad):.1f} deg |",
-        f"| best L/D (with tether) | {g['best_ld']:.2f} at CL {g['best_ld_cl']:.3f}, alpha {math.degrees(g['best_ld_alpha_rad']):.1f} deg |",
+        f"| best L/D (with tether) | {g['best_ld']:.2f} at CL {g['best_ld_cl']:.3f}, "
+        f"alpha {math.degrees(g['best_ld_alpha_rad']):.1f} deg |",
         f"| best L/D (kite alone) | {g0['best_ld']:.2f} at CL {g0['best_ld_cl']:.3f} |",
-        f"| Loyd optimum CL^3/CD^2 (with tether) | {g['loyd_factor']:.1f} at CL {g['loyd_cl']:.3f}, CD {g['loyd_cd']:.4f}, "
+        f"| Loyd optimum CL^3/CD^2 (with tether) | {g['loyd_factor']:.1f} at CL {g['loyd_cl']:.3f}, "
+        f"CD {g['loyd_cd']:.4f}, "
         f"alpha {math.degrees(g['loyd_alpha_rad']):.1f} deg |",
         f"| kite speed at Loyd's optimum, 2/3 (CL/CD) | {2 / 3 * g['loyd_cl'] / g['loyd_cd']:.1f} x the flow |",
         "| Loyd power | " + ", ".join(f"{v:g} m/s: {p / 1e3:,.0f} kW" for v, p in zip(FLOWS, loyd, strict=True)) + " |",
@@ -101,11 +105,13 @@ def plot(design, out: Path) -> None:
 
     fig, axes = plt.subplots(3, 6, figsize=(18, 8))
     trim = x[np.argmin(np.abs(x[:, 0] - design.trim_alpha_rad)), 0]
-    cuts = [("alpha (deg)", 0, on & (x[:, 1] == 0)), ("beta (deg)", 1, (x[:, 0] == trim) & (x[:, 2] == v_mid) & (x[:, 3] == 0) & (x[:, 4] == 0)),
+    cuts = [("alpha (deg)", 0, on & (x[:, 1] == 0)),
+            ("beta (deg)", 1, (x[:, 0] == trim) & (x[:, 2] == v_mid) & (x[:, 3] == 0) & (x[:, 4] == 0)),
             ("rudder (deg)", 4, (x[:, 0] == trim) & (x[:, 2] == v_mid) & (x[:, 3] == 0) & (x[:, 1] == 0))]
     for row, (label, var, mask) in enumerate(cuts):
         grid = np.linspace(*s.envelope[var], 60)
-        args = [np.full_like(grid, trim), np.zeros_like(grid), np.full_like(grid, v_mid), np.zeros_like(grid), np.zeros_like(grid)]
+        args = [np.full_like(grid, trim), np.zeros_like(grid), np.full_like(grid, v_mid), np.zeros_like(grid),
+                np.zeros_like(grid)]
         args[var] = grid
         curve = s.coefficients(*args)
         for k, name in enumerate(COEFFICIENTS):

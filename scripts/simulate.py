@@ -51,8 +51,10 @@ def metrics(traj, design) -> dict:
         "peak_tension_kn": float(L["tension_n"].max() / 1e3),
         "breaking_load_kn": design.tether.breaking_load_n / 1e3,
         "mean_speed_m_s": float(L["speed"][settled].mean()),
-        "alpha_deg_mean_std": [float(np.degrees(L["alpha"][settled]).mean()), float(np.degrees(L["alpha"][settled]).std())],
-        "beta_deg_mean_std": [float(np.degrees(L["beta"][settled]).mean()), float(np.degrees(L["beta"][settled]).std())],
+        "alpha_deg_mean_std": [float(np.degrees(L["alpha"][settled]).mean()),
+                               float(np.degrees(L["alpha"][settled]).std())],
+        "beta_deg_mean_std": [float(np.degrees(L["beta"][settled]).mean()),
+                              float(np.degrees(L["beta"][settled]).std())],
         "min_depth_m": float(L["depth_m"].min()),
         "min_height_m": float(L["height_m"].min()),
         "hydro_envelope_exceeded_fraction": float(L["hydro_envelope_exceeded"].mean()),
@@ -83,7 +85,8 @@ def main(argv=None) -> int:
             flow = TidalFlow(speed=c["speed"], amplitude=c["amplitude"], period_s=c["period_s"],
                              phase_deg=c["phase_deg"], direction_deg=c["direction_deg"],
                              ebb_direction_deg=c["ebb_direction_deg"], water_depth_m=c["water_depth_m"])
-            design, depth, rudder, duration, stop_on = c["design"], c["depth"], c["rudder_deg"], c["duration"], c["stop_on"]
+            design, depth, rudder, duration, stop_on = (c["design"], c["depth"], c["rudder_deg"], c["duration"],
+                                                        c["stop_on"])
             name = args.case
         else:
             flow = TidalFlow(speed=args.speed, direction_deg=args.direction_deg, water_depth_m=args.water_depth,

@@ -136,7 +136,8 @@ def main(argv=None) -> int:
         build.append(lambda n=n: [vector_env(f"native vector env, N = {n}", gym.make_vec("TidalKite-v0", num_envs=n), n,
                                              np.full((n, 1), ACTION, np.float32))] + kernels(n))
     build.append(lambda: [vector_env("CartPoleVectorEnv, N = 1024 (reference)",
-                                     gym.make_vec("CartPole-v1", num_envs=1024, vectorization_mode="vector_entry_point"),
+                                     gym.make_vec("CartPole-v1", num_envs=1024,
+                                                  vectorization_mode="vector_entry_point"),
                                      1024, np.zeros(1024, dtype=np.int64))])
     configs = [c for b in tqdm(build, desc="building", unit="config") for c in b()]
     # interleaved rounds: noise from the rest of the machine falls on every configuration alike
@@ -158,14 +159,16 @@ def main(argv=None) -> int:
     if compile_info:
         lines.append(f"JIT compile and first steps in a fresh process: cold {compile_info['cold_s']:.1f} s, "
                      f"cached {compile_info['cached_s']:.1f} s")
-    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+               f"Python {platform.python_version()}")
     import numba
 
     lines.append(f"Machine: {machine}; numba threads {numba.get_num_threads()}")
     table = "\n".join(lines)
     print(table)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"steps_per_s": results, "ratio_to_pendulum": {k: v / pend for k, v in results.items()},
+    args.out.write_text(json.dumps({"steps_per_s": results,
+                                    "ratio_to_pendulum": {k: v / pend for k, v in results.items()},
                                     "vector_share_in_kernel": core_share, "compile": compile_info, "machine": machine,
                                     "command": " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))},
                                    indent=1) + "\n")

@@ -37,8 +37,8 @@ TUNING_SCENARIOS = [   # not in any benchmark suite
      "seed": 1001},
     {"flow": {"speed": 1.8, "direction_deg": 160.0, "turbulence_intensity": 0.08, "shear_exponent": 0.1,
               "water_depth_m": 110.0}, "depth": 55.0, "seed": 1002},
-    {"flow": {"speed": 2.3, "direction_deg": 280.0, "turbulence_intensity": 0.03, "water_depth_m": 100.0}, "depth": 60.0,
-     "seed": 1003},
+    {"flow": {"speed": 2.3, "direction_deg": 280.0, "turbulence_intensity": 0.03, "water_depth_m": 100.0},
+     "depth": 60.0, "seed": 1003},
 ]
 GRID = {                # the look-ahead guidance along the env's reference figure eight
     "lookahead_deg": (5.0, 8.0, 12.0),
@@ -79,7 +79,8 @@ def score(design, config, clearance_m):
     powers = []
     for sc in TUNING_SCENARIOS:
         r = run_episode(agent, {**sc, "design": design.name, "duration_s": 300.0})
-        too_close = r["min_depth_m"] < surface + clearance_m or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m
+        too_close = (r["min_depth_m"] < surface + clearance_m
+                     or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m)
         if r["terminated"] or too_close or r["cycles"] < 3:
             return -math.inf, r
         powers.append(r["mean_power_w"])

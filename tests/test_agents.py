@@ -59,7 +59,8 @@ def test_loyd_power_of_an_analytic_polar():
     base = load_design("deep_green", tether={"lumped_drag": False})
     cd0, k = 0.02, 0.04
     a = np.radians(np.linspace(-6, 18, 9))
-    rows = np.array(list(itertools.product(a, np.radians([-8, 0, 8]), [5.0, 15.0], [-0.3, 0, 0.3], np.radians([-10, 0, 10]))))
+    rows = np.array(list(itertools.product(a, np.radians([-8, 0, 8]), [5.0, 15.0], [-0.3, 0, 0.3],
+                                           np.radians([-10, 0, 10]))))
     rows[:, 3] *= 2 * rows[:, 2] / base.reference_span_m
     cl = 2 * np.pi * rows[:, 0]
     out = np.column_stack([cd0 + k * cl**2, cl, np.zeros((len(rows), 4))])
@@ -134,7 +135,7 @@ def test_predict_follows_sb3_signature_and_batch_shapes():
 
 def test_make_agent_and_bad_names():
     assert isinstance(make_agent("baseline", design="ncsu_fullscale"), FigureEightController)
-    assert make_agent("constant", command=0.2).predict(np.zeros(17))[0][0] == pytest.approx(0.2)
+    assert make_agent("constant", command=0.2).predict(np.zeros(18))[0][0] == pytest.approx(0.2)
     with pytest.raises(ValueError, match="agent: 'pilot' is not one of"):
         make_agent("pilot")
     with pytest.raises(ValueError, match="baseline.guidance: 'magic'"):

@@ -32,7 +32,8 @@ def test_aerobuildup_signs_in_the_body_frame():
     grid = {"alpha_deg": [6.0], "beta_deg": [0.0, 6.0], "speed_m_s": [10.0], "yaw_rate_hat": [0.0, 0.15],
             "rudder_deg": [0.0, 10.0]}
     t = analyse(basis, grid)
-    c = {tuple(np.round(np.degrees(r[[1, 4]]), 6)) + (round(float(r[3]), 6),): o for r, o in zip(t.inputs, t.outputs)}
+    c = {tuple(np.round(np.degrees(r[[1, 4]]), 6)) + (round(float(r[3]), 6),): o
+         for r, o in zip(t.inputs, t.outputs, strict=True)}
     r_hat = 0.15 * 2 * 10.0 / basis.reference_span_m
     beta, rud, rate = c[(6.0, 0.0, 0.0)], c[(0.0, 10.0, 0.0)], c[(0.0, 0.0, round(r_hat, 6))]
     assert beta[2] < 0 and beta[5] > 0

@@ -53,7 +53,8 @@ def test_overrides_replace_top_level_fields(designs):
     ({"inertia_kg_m2": np.diag([1.0, -2.0, 3.0])}, "inertia_kg_m2: must be positive definite"),
     ({"tether": {"length_m": 1.0}}, "tether.length_m: 1.0 must exceed the attachment offset"),
     ({"tether": {"stiffness_n_per_m": 0.0}}, "tether.stiffness_n_per_m"),
-    ({"turbine": {"power_coefficient": 0.7}}, r"turbine.power_coefficient: 0.7 is outside the allowed range \[0.0, 0.59"),
+    ({"turbine": {"power_coefficient": 0.7}},
+     r"turbine.power_coefficient: 0.7 is outside the allowed range \[0.0, 0.59"),
     ({"rudder": {"max_deflection_rad": 1.2}}, "rudder.max_deflection_rad"),
     ({"water_density_kg_m3": 1.2}, "water_density_kg_m3"),
     ({"wingspan": 3.0}, "unknown field 'wingspan'"),
@@ -87,8 +88,10 @@ def test_bad_design_files_raise_naming_the_field(tmp_path):
     path = _write_design(tmp_path, [("length_m = 30.0", "length_m = 1.5")])
     with pytest.raises(ValueError, match="tether.length_m: 1.5 must exceed the attachment offset"):
         load_design(path)
-    path = _write_design(tmp_path, [('airfoil = "naca0012"\nsymmetric = true\nsections = [\n    { leading_edge_m = [0.0, 0.0, -1.0]',
-                                     'airfoil = "clarky"\nsymmetric = true\nsections = [\n    { leading_edge_m = [0.0, 0.0, -1.0]')])
+    path = _write_design(tmp_path, [('airfoil = "naca0012"\nsymmetric = true\nsections = [\n'
+                                      '    { leading_edge_m = [0.0, 0.0, -1.0]',
+                                      'airfoil = "clarky"\nsymmetric = true\nsections = [\n'
+                                      '    { leading_edge_m = [0.0, 0.0, -1.0]')])
     with pytest.raises(ValueError, match="airfoil: 'clarky' is not a NACA 4-digit code"):
         load_design(path)
 

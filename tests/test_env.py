@@ -132,7 +132,7 @@ def test_make_vec_uses_the_native_vector_env():
     vec = gym.make_vec("TidalKite-v0", num_envs=4)
     assert isinstance(vec.unwrapped, TidalKiteVectorEnv)
     obs, info = vec.reset(seed=0)
-    assert obs.shape == (4, 17) and obs.dtype == np.float32
+    assert obs.shape == (4, 18) and obs.dtype == np.float32
     obs, rew, term, trunc, info = vec.step(np.zeros((4, 1), dtype=np.float32))
     assert rew.shape == (4,) and info["_power_w"].all()
 
@@ -191,9 +191,8 @@ def test_bad_input_is_named():
 def test_episode_is_truncated_at_the_time_limit():
     env = gym.make("TidalKite-v0", episode_length_s=3.0, max_episode_steps=30)
     env.reset(seed=0, options=CALM)
-    for k in range(30):
-        obs, r, term, trunc, info = env.step(np.array([0.0], dtype=np.float32))
-    assert trunc and not term and k == 29
+    ends = [env.step(np.array([0.0], dtype=np.float32))[3] for _ in range(30)]
+    assert ends[-1] and not any(ends[:-1])
 
 
 def test_render_rgb_array():
@@ -220,5 +219,26 @@ def test_record_video_wrapper_records(tmp_path):
 def test_track_task_rewards_flying_along_the_path():
     env = TidalKiteEnv(task="track")
     obs, _ = env.reset(seed=0, options=CALM)
-    assert obs.shape == (20,)
+    assert obs.shape == (21,)
     assert kite_env.batch.default_config()["task"] == "power"
+
+
+def test_loops_wind_the_tether_up_and_end_the_episode():
+    """Loops one way round accumulate twist (a turn per loop) until the limit; a figure eight
+    unwinds what it winds."""
+    from agents import ConstantRudder, make_agent
+    from kite_env.benchmark import run_episode
+
+    sc = {"design": "deep_green", "flow": {"speed": 1.6, "water_depth_m": 110.0}, "depth": 55.0, "duration_s": 300.0}
+    loops = run_episode(ConstantRudder(0.9), sc)
+    assert loops["terminated"] and loops["termination_reason"] == "tether_twist"
+    env = TidalKiteEnv()
+    obs, _ = env.reset(seed=0, options=CALM)
+    ctl = make_agent("baseline", design="deep_green")
+    twist, state = [], None
+    for k in range(2000):
+        a, state = ctl.predict(obs, state, episode_start=np.array([k == 0]))
+        obs, r, term, trunc, info = env.step(a)
+        twist.append(info["tether_twist_turns"])
+        assert not term
+    assert max(np.abs(twist)) < 1.0 and obs[17] == np.float32(twist[-1])

@@ -22,8 +22,10 @@ def test_tide_switches_between_flood_and_ebb_directions():
     flow = TidalFlow(speed=0.0, amplitude=2.0, period_s=1000.0, direction_deg=30.0, ebb_direction_deg=200.0)
     flood = flow.velocity(250.0, at_height(50))          # s = +2
     ebb = flow.velocity(750.0, at_height(50))            # s = -2
-    np.testing.assert_allclose(flood, 2.0 * np.array([math.cos(math.radians(30)), math.sin(math.radians(30)), 0]), atol=1e-12)
-    np.testing.assert_allclose(ebb, 2.0 * np.array([math.cos(math.radians(200)), math.sin(math.radians(200)), 0]), atol=1e-12)
+    np.testing.assert_allclose(flood, 2.0 * np.array([math.cos(math.radians(30)), math.sin(math.radians(30)), 0]),
+                               atol=1e-12)
+    np.testing.assert_allclose(ebb, 2.0 * np.array([math.cos(math.radians(200)), math.sin(math.radians(200)), 0]),
+                               atol=1e-12)
     assert np.linalg.norm(flow.velocity(500.0, at_height(50))) < 1e-12      # slack water
 
 
@@ -70,7 +72,8 @@ def test_analytic_rates_match_finite_differences(site):
         flow = TidalFlow(site=table, turbulence_intensity=0.08, seed=2, water_depth_m=80.0)
     else:
         flow = TidalFlow(speed=1.2, amplitude=0.8, period_s=700.0, phase_deg=20.0, direction_deg=70.0,
-                         shear_exponent=0.15, turbulence_intensity=0.1, turbulence_time_s=6.0, seed=5, water_depth_m=90.0)
+                         shear_exponent=0.15, turbulence_intensity=0.1, turbulence_time_s=6.0, seed=5,
+                         water_depth_m=90.0)
     row, knots, sv, st, sh = flow.arrays(400.0)
     eps = 1e-6
     for tt, hh in ((37.3, 22.1), (120.4, 55.5), (211.9, 61.7)):

@@ -31,7 +31,8 @@ def test_rotation_matches_euler_zyx(rng):
         np.testing.assert_allclose(r, euler_rotation_matrix(phi, theta, psi), atol=1e-13)
         np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-13)
         assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-13)
-        np.testing.assert_allclose(quaternion_to_euler(euler_to_quaternion(phi, theta, psi)), [phi, theta, psi], atol=1e-9)
+        np.testing.assert_allclose(quaternion_to_euler(euler_to_quaternion(phi, theta, psi)), [phi, theta, psi],
+                                   atol=1e-9)
 
 
 def test_rotation_maps_body_to_ned():

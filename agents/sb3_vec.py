@@ -1,0 +1,131 @@
+"""Stable-Baselines3 glue: an SB3 ``VecEnv`` over native ``TidalKiteVectorEnv``s.
+
+SB3's algorithms take only SB3's own ``VecEnv``; this adapter drives one native vector env per
+design (kites of several designs train one policy) with the same-step autoreset SB3 expects:
+``infos[i]["terminal_observation"]`` holds the last observation of an episode that ended, and
+``infos[i]["TimeLimit.truncated"]`` says whether it ended by the time limit alone.
+
+``KiteVecEnv.for_suite(scenarios)`` makes an evaluation env of one kite per scenario of a fixed
+suite: every reset gives each kite its scenario again (flow, start depth and seed exactly as
+``kite_env.benchmark.run_episode``'s), so ``EvalCallback`` evaluates on the same scenarios as the
+benchmark.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from kite_env.vector import TidalKiteVectorEnv
+
+
+class KiteVecEnv(VecEnv):
+    """SB3 VecEnv over native vector envs (concatenated in order)."""
+
+    def __init__(self, groups: list[TidalKiteVectorEnv], scenarios: list[dict] | None = None):
+        for g in groups:
+            if g.autoreset_mode != AutoresetMode.SAME_STEP:
+                raise ValueError("KiteVecEnv: the native vector envs need autoreset_mode SAME_STEP")
+        self.groups = groups
+        self.offsets = np.cumsum([0] + [g.num_envs for g in groups])
+        self.scenarios = scenarios
+        first = groups[0]
+        super().__init__(int(self.offsets[-1]), first.single_observation_space, first.single_action_space)
+        self._actions = None
+
+    @classmethod
+    def make(cls, design_envs: dict[str, int], **env_kwargs) -> KiteVecEnv:
+        """``{"deep_green": 12, "ncsu_fullscale": 4}`` kites of each design, same env keywords."""
+        groups = [TidalKiteVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, design=d, **env_kwargs)
+                  for d, n in design_envs.items() if n > 0]
+        return cls(groups)
+
+    @classmethod
+    def for_suite(cls, scenarios: list[dict], **env_kwargs) -> KiteVecEnv:
+        """One kite per scenario, grouped by design; resets replay the scenarios."""
+        designs = list(dict.fromkeys(sc["design"] for sc in scenarios))
+        ordered = [sc for d in designs for sc in scenarios if sc["design"] == d]
+        durations = {float(sc.get("duration_s", 300.0)) for sc in scenarios}
+        if len(durations) != 1:
+            raise ValueError("for_suite: the scenarios need one duration_s")
+        duration = durations.pop()
+        groups = [TidalKiteVectorEnv(num_envs=sum(sc["design"] == d for sc in ordered),
+                                     autoreset_mode=AutoresetMode.SAME_STEP, design=d, episode_length_s=duration,
+                                     **env_kwargs) for d in designs]
+        return cls(groups, ordered)
+
+    # --- VecEnv ----------------------------------------------------------------------------------
+    def _replay(self, g: TidalKiteVectorEnv, lo: int, kites) -> None:
+        """Reset kites of group g to their scenarios (suite mode)."""
+        for i in kites:
+            sc = self.scenarios[lo + i]
+            mask = np.zeros(g.num_envs, dtype=np.bool_)
+            mask[i] = True
+            seeds = [None] * g.num_envs
+            seeds[i] = int(sc.get("seed", 0))
+            g.reset(seed=seeds, options={"flow": sc["flow"], "depth": float(sc["depth"]), "reset_mask": mask})
+
+    def reset(self):
+        obs = []
+        for g, lo in zip(self.groups, self.offsets[:-1], strict=False):
+            if self.scenarios is not None:
+                g.reset()
+                self._replay(g, int(lo), range(g.num_envs))
+                obs.append(g.batch.obs.copy())
+            else:
+                seeds = self._seeds[lo:lo + g.num_envs]       # None: the kite keeps its own stream
+                o, _ = g.reset(seed=None if all(s is None for s in seeds) else list(seeds))
+                obs.append(o)
+        self._reset_seeds()
+        self._reset_options()
+        return np.concatenate(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 1)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = [], [], [], []
+        for g, lo, hi in zip(self.groups, self.offsets[:-1], self.offsets[1:], strict=False):
+            o, r, term, trunc, info = g.step(self._actions[lo:hi])
+            done = term | trunc
+            group_infos: list[dict[str, Any]] = [{"power_w": float(p)} for p in info["power_w"]]
+            ended = np.flatnonzero(done)
+            for i in ended:
+                group_infos[i]["terminal_observation"] = info["final_obs"][i]
+                group_infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                group_infos[i]["termination_reason"] = info["final_info"]["termination_reason"][i]
+                group_infos[i]["power_w"] = float(info["final_info"]["power_w"][i])
+            if self.scenarios is not None and ended.size:
+                self._replay(g, int(lo), ended)
+                o = g.batch.obs.copy()
+            obs.append(o)
+            rewards.append(r)
+            dones.append(done)
+            infos.extend(group_infos)
+        return (np.concatenate(obs), np.concatenate(rewards).astype(np.float32), np.concatenate(dones), infos)
+
+    def close(self) -> None:
+        for g in self.groups:
+            g.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        idx = list(self._get_indices(indices))
+        if attr_name == "render_mode":
+            return [None for _ in idx]
+        values = []
+        for i in idx:
+            g = self.groups[int(np.searchsorted(self.offsets, i, side="right") - 1)]
+            values.append(getattr(g, attr_name))
+        return values
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        raise AttributeError(f"KiteVecEnv: cannot set {attr_name!r} on the kites of a native vector env")
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        raise AttributeError(f"KiteVecEnv: no per-kite method {method_name!r} (the kites share a compiled batch)")
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]

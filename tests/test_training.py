@@ -1,0 +1,139 @@
+"""Training glue: the SB3 VecEnv adapter's contract, tiny training runs, save/load, evaluation."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize  # noqa: E402
+
+from agents import load_policy  # noqa: E402
+from agents.sb3_vec import KiteVecEnv  # noqa: E402
+from kite_env import TidalKiteEnv  # noqa: E402
+from kite_env.benchmark import load_suite, run_episode  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+def test_adapter_follows_the_sb3_vecenv_contract():
+    kwargs = {"episode_length_s": 4.0, "stall": {"alpha_deg": 25.0, "speed_ratio": 4.5, "time_s": 1.0}}
+    venv = KiteVecEnv.make({"deep_green": 3, "ncsu_fullscale": 2}, **kwargs)
+    assert isinstance(venv, VecEnv) and venv.num_envs == 5
+    venv.seed(7)
+    obs = venv.reset()
+    assert obs.shape == (5, 18) and obs.dtype == np.float32
+    singles = [TidalKiteEnv(design=d, **kwargs) for d in ["deep_green"] * 3 + ["ncsu_fullscale"] * 2]
+    offsets = [7, 8, 9, 10, 11]                                # the adapter seeds its kites seed + i
+    sobs = [e.reset(seed=s)[0] for e, s in zip(singles, offsets, strict=True)]
+    np.testing.assert_array_equal(obs, np.array(sobs))
+    rng = np.random.default_rng(0)
+    truncated = terminated = 0
+    for _ in range(150):
+        actions = rng.uniform(-1, 1, (5, 1)).astype(np.float32)
+        obs, rewards, dones, infos = venv.step(actions)
+        assert rewards.dtype == np.float32 and dones.dtype == np.bool_ and len(infos) == 5
+        for i, e in enumerate(singles):
+            o, r, term, trunc, info = e.step(actions[i])
+            assert dones[i] == (term or trunc) and rewards[i] == np.float32(r)
+            if dones[i]:
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                assert infos[i]["TimeLimit.truncated"] == (trunc and not term)
+                truncated += trunc and not term
+                terminated += term
+                o, _ = e.reset()
+            else:
+                assert "terminal_observation" not in infos[i]
+            np.testing.assert_array_equal(obs[i], o)          # after an end: the reset observation
+    assert truncated > 0 and terminated > 0
+
+
+def test_suite_env_replays_the_benchmark_scenarios():
+    suite = load_suite("quick")
+    venv = KiteVecEnv.for_suite(suite)
+    obs = venv.reset()
+    returns = np.zeros(len(suite))
+    done = np.zeros(len(suite), dtype=bool)
+    action = np.full((len(suite), 1), 0.3, dtype=np.float32)
+    from agents import ConstantRudder
+
+    while not done.all():
+        obs, r, d, _ = venv.step(action)
+        returns += r * ~done
+        done |= d
+    want = [run_episode(ConstantRudder(0.3), sc)["return"] for sc in suite]
+    np.testing.assert_allclose(returns, want, rtol=1e-5)
+    assert obs.shape == (len(suite), 18)
+
+
+TINY = {
+    "ppo": ["n_steps=64", "batch_size=128", "n_epochs=2"],
+    "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
+    "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
+}
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
+    import train
+
+    out = tmp_path / algo
+    steps = 2048 if algo == "ppo" else 1200
+    argv = ["--algo", algo, "--config", str(ROOT / "configs" / "train" / f"{algo}.toml"), "--total-timesteps",
+            str(steps), "--seed", "3", "--out", str(out), "--no-progress", "--hyperparams", *TINY[algo],
+            "designs={deep_green=2,ncsu_fullscale=1}", "eval={suite='quick',freq_steps=1000}",
+            "checkpoint_freq_steps=600"]
+    assert train.main(argv) == 0
+    for name in ("model.zip", "vecnormalize.pkl", "policy.json", "monitor.csv", "best/model.zip"):
+        assert (out / name).exists(), name
+    assert list((out / "checkpoints").glob("*.zip"))
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["algo"] == algo and meta["timesteps"] >= steps
+    policy = load_policy(out)
+    env = TidalKiteEnv()
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert action.shape == (1,) and np.all(np.abs(action) <= 1.0)
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    assert batch.shape == (2, 1)
+
+
+def test_save_load_round_trip_with_vecnormalize(tmp_path):
+    import train
+
+    out = tmp_path / "ppo"
+    assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--total-timesteps", "1024",
+                       "--out", str(out), "--no-progress", "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
+                       "eval={suite='quick',freq_steps=100000}"]) == 0
+    from stable_baselines3 import PPO
+
+    model = PPO.load(out / "model.zip")
+    vn = VecNormalize.load(str(out / "vecnormalize.pkl"), KiteVecEnv.make({"deep_green": 1}))
+    vn.training = False
+    policy = load_policy(out / "model.zip")
+    env = TidalKiteEnv()
+    obs, _ = env.reset(seed=1)
+    for _ in range(20):
+        ours, _ = policy.predict(obs)
+        theirs, _ = model.predict(vn.normalize_obs(obs[None]), deterministic=True)
+        np.testing.assert_allclose(ours, np.clip(theirs[0], -1, 1), rtol=1e-5, atol=1e-6)
+        obs, *_ = env.step(ours)
+    assert np.any(policy.obs_var != 1.0)                      # the statistics did arrive
+
+
+def test_evaluate_script_on_the_quick_suite(tmp_path):
+    import evaluate
+    import train
+
+    run = tmp_path / "run"
+    assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--total-timesteps", "1024",
+                       "--out", str(run), "--no-progress", "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
+                       "eval={suite='quick',freq_steps=100000}"]) == 0
+    out = tmp_path / "eval"
+    assert evaluate.main([str(run), "--suite", "quick", "--out", str(out)]) == 0
+    assert (out / "run_quick" / "results.json").exists() and (out / "baseline_quick" / "results.json").exists()
+    assert (out / "run" / "learning_curve.png").exists()
