@@ -10,6 +10,11 @@ are saved beside every model). ``EvalCallback`` evaluates on a fixed benchmark s
 scenarios as ``scripts/benchmark.py``), keeps the best model with its statistics, and
 ``CheckpointCallback`` saves checkpoints; TensorBoard logs and a progress bar. One torch thread
 unless ``--threads`` says otherwise. Runs go under ``runs/`` (ignored by git) unless ``--out``.
+With a ``behaviour_cloning`` table PPO starts from the baseline's behaviour by DAgger
+(``agents.imitation``): the baseline flies the training kites for ``teacher_steps`` vector steps,
+its observations set the normaliser and the policy's action mean is fitted to its actions, then
+``rounds`` of the policy flying with the baseline labelling; PPO then trains the critic first
+(clip 0.005 for ``critic_warmup_fraction`` of the run). The reported wall-clock time includes it.
 """
 
 from __future__ import annotations
@@ -23,7 +28,8 @@ import tomllib
 from pathlib import Path
 
 ENV_ID = "TidalKite-v0"
-META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps")
+META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps",
+             "behaviour_cloning")
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -37,6 +43,16 @@ def parse_overrides(items: list[str]) -> dict:
         except tomllib.TOMLDecodeError:
             out[key] = value
     return out
+
+
+class _warm_clip:                              # noqa: N801 - a schedule, called like a function
+    """PPO clip range: 0.005 for the first ``fraction`` of the run, then ``clip`` (picklable)."""
+
+    def __init__(self, clip: float, fraction: float):
+        self.clip, self.fraction = clip, fraction
+
+    def __call__(self, progress_remaining: float) -> float:
+        return 0.005 if progress_remaining > 1.0 - self.fraction else self.clip
 
 
 def policy_kwargs(raw: dict) -> dict:
@@ -100,6 +116,26 @@ def main(argv=None) -> int:
         model = algo(cfg.get("policy", "MlpPolicy"), venv, seed=args.seed, tensorboard_log=str(run / "tb"),
                      device="cpu", verbose=0, **hyper)
 
+    bc = cfg.get("behaviour_cloning")
+    bc_info = None
+    if bc and not args.resume:
+        if args.algo != "ppo":
+            raise SystemExit("behaviour_cloning: a warm start of PPO's actor-critic policy only")
+        from agents.imitation import dagger
+
+        t_bc = time.perf_counter()
+        bc_info = dagger(venv, model.policy, int(bc["teacher_steps"]), int(bc.get("rounds", 3)),
+                         int(bc.get("round_steps", bc["teacher_steps"])), int(bc.get("epochs", 10)),
+                         int(bc.get("batch_size", 4096)), float(bc.get("lr", 1e-3)), args.seed,
+                         progress=not args.no_progress)
+        bc_info["wall_clock_s"] = time.perf_counter() - t_bc
+        print(f"imitation: {bc_info['samples']} labelled samples, action MSE per round {bc_info['mse']}")
+        # the critic learns first: the policy barely moves (clip 0.005) for a fraction of the run
+        base_clip = float(cfg.get("clip_range", 0.2))
+        warm = float(bc.get("critic_warmup_fraction", 0.05))
+        model.clip_range = _warm_clip(base_clip, warm)
+        venv.reset()
+
     n_envs = venv.num_envs
     ev = cfg.get("eval", {})
     suite = load_suite(ev.get("suite", "quick"))
@@ -136,12 +172,13 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
                 reset_num_timesteps=args.resume is None)
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - t0 + (bc_info["wall_clock_s"] if bc_info else 0.0)
     model.save(str(run / "model.zip"))
     venv.save(str(run / NORMALIZE_FILE))
     meta = {"algo": args.algo, "env_id": ENV_ID, "designs": designs, "env_kwargs": env_kwargs,
             "config": str(args.config), "hyperparams": {k: v for k, v in cfg.items() if k != "policy_kwargs"},
             "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": int(model.num_timesteps),
+            "behaviour_cloning": bc_info,
             "wall_clock_s": wall, "threads": args.threads,
             "command": " ".join(["python", "scripts/train.py", *(argv or sys.argv[1:])])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")

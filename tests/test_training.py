@@ -71,7 +71,8 @@ def test_suite_env_replays_the_benchmark_scenarios():
 
 
 TINY = {
-    "ppo": ["n_steps=64", "batch_size=128", "n_epochs=2"],
+    "ppo": ["n_steps=64", "batch_size=128", "n_epochs=2",
+            "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=40,epochs=1,batch_size=64}"],
     "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
     "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
 }
@@ -93,6 +94,8 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     assert list((out / "checkpoints").glob("*.zip"))
     meta = json.loads((out / "policy.json").read_text())
     assert meta["algo"] == algo and meta["timesteps"] >= steps
+    if algo == "ppo":                                          # the DAgger warm start ran
+        assert meta["behaviour_cloning"]["rounds"] == 1 and meta["behaviour_cloning"]["samples"] == 2 * 40 * 3
     policy = load_policy(out)
     env = TidalKiteEnv()
     obs, _ = env.reset(seed=0)
