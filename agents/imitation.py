@@ -14,28 +14,21 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from agents import make_agent
+from agents.residual import GroupTeachers
 
 
 def collect(venv, steps: int, student=None, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Raw observations and teacher actions from ``steps`` vector steps of a ``VecNormalize`` over a
     :class:`KiteVecEnv`. The teacher sees the original observations and acts, or, with a
     ``student`` (an SB3 policy on normalised observations), only labels while the student acts."""
-    kites = venv.unwrapped
-    teachers, spans = [], []
-    for g, lo, hi in zip(kites.groups, kites.offsets[:-1], kites.offsets[1:], strict=False):
-        teachers.append(make_agent("baseline", design=g.batch.design))
-        spans.append(slice(int(lo), int(hi)))
-    states = [None] * len(teachers)
+    teachers = GroupTeachers(venv.unwrapped)
     starts = np.ones(venv.num_envs, dtype=bool)
     venv.reset()
     obs = venv.get_original_obs()
     xs, ys = [], []
     label = "teacher rollouts" if student is None else "student rollouts"
     for _ in tqdm(range(steps), desc=label, unit="step", disable=not progress):
-        labels = np.empty((venv.num_envs, 1), dtype=np.float32)
-        for k, (t, sl) in enumerate(zip(teachers, spans, strict=True)):
-            labels[sl], states[k] = t.predict(obs[sl], states[k], episode_start=starts[sl])
+        labels = teachers.act(obs, starts)
         xs.append(obs.copy())
         ys.append(labels.copy())
         if student is None:
@@ -87,4 +80,4 @@ def clone(policy, obs_norm: np.ndarray, actions: np.ndarray, epochs: int = 10, b
             opt.zero_grad()
             loss.backward()
             opt.step()
-    return float(loss)
+    return float(loss.detach())

@@ -41,8 +41,9 @@ class SB3Policy(Agent):
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
 
 
-def load_policy(path, device: str = "cpu") -> SB3Policy:
-    """Load ``model.zip`` with ``vecnormalize.pkl`` and ``policy.json`` (algorithm, env config) beside it."""
+def load_policy(path, device: str = "cpu") -> Agent:
+    """Load ``model.zip`` with ``vecnormalize.pkl`` and ``policy.json`` (algorithm, env config) beside it;
+    a residual policy comes back as an :class:`agents.residual.ResidualPolicy` over the baseline."""
     import stable_baselines3 as sb3
 
     path = Path(path)
@@ -68,9 +69,17 @@ def load_policy(path, device: str = "cpu") -> SB3Policy:
         if algo not in classes:
             raise ValueError(f"policy.json algo: {algo!r} is not one of {list(ALGORITHMS)}")
         model = classes[algo].load(path, device=device)
+    meta = {**meta, "algo": algo}
     norm_path = path.parent / NORMALIZE_FILE
     if norm_path.exists():
         with open(norm_path, "rb") as f:
             vn = pickle.load(f)
-        return SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, {**meta, "algo": algo})
-    return SB3Policy(model, meta={**meta, "algo": algo})
+        policy = SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, meta)
+    else:
+        policy = SB3Policy(model, meta=meta)
+    if meta.get("residual"):                 # a correction to the baseline (agents.residual)
+        from agents.residual import ResidualPolicy
+
+        design = next(iter(meta.get("designs") or {"deep_green": 1}))
+        return ResidualPolicy(policy, float(meta["residual"]["scale"]), design, meta.get("env_kwargs") or None)
+    return policy

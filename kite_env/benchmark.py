@@ -4,7 +4,8 @@ A scenario is a dict: ``{"design": "deep_green", "flow": {...TidalFlow keywords.
 "duration_s": 300.0, "seed": 3}`` (optionally ``"env": {...env keywords...}`` and ``"name"``); a suite
 a list of them, or the name of a TOML file in ``configs/benchmark/``. An agent is anything with
 SB3's ``predict(obs, state, episode_start, deterministic) -> (action, state)``, or a callable
-``design_name -> agent`` for suites that span designs.
+``design_name -> agent`` for suites that span designs, or an agent with ``for_design(name)`` (one
+built on each design's baseline).
 
 Metrics of an episode: ``mean_power_w`` (over the time flown), ``loyd_power_w`` (Loyd's limit at
 the cube-mean flow speed the kite saw) and ``loyd_efficiency``, ``cycles`` (complete figure
@@ -112,6 +113,8 @@ def check_scenario(sc: dict) -> dict:
 
 
 def _agent_for(agent, design: str):
+    if hasattr(agent, "for_design"):          # an agent built on a design's baseline (agents.residual)
+        return agent.for_design(design)
     return agent if hasattr(agent, "predict") else agent(design)
 
 

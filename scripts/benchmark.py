@@ -50,7 +50,7 @@ def compare(specs: list[str], suite: str, out_root: Path) -> dict[str, dict]:
     named = {}
     for spec in specs:
         results = run(spec, suite)
-        out = out_root / f"{label(spec)}_{suite}"
+        out = out_root / f"{label(spec)}_{Path(suite).stem}"      # a suite given as a path: its file name
         write(results, out, f"{label(spec)} on {suite}")
         print(f"\n## {label(spec)} on {suite}\n")
         print(table(results))
