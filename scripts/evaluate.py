@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import sys
 from pathlib import Path
 
@@ -20,6 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchmark import compare  # noqa: E402
+
+from agents import make_agent  # noqa: E402
+from kite_env.benchmark import run_suite  # noqa: E402
 
 
 def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -33,20 +37,30 @@ def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def learning_curve(model_dir: Path, out: Path) -> Path | None:
-    """Plot (and write as CSV) the rolling mean episode return against timesteps."""
-    monitor = next((p for p in (model_dir / "monitor.csv", model_dir.parent / "monitor.csv") if p.exists()), None)
-    shipped = model_dir / "learning_curve.csv"
-    if monitor is not None:
-        steps, returns = read_monitor(monitor)
-        window = max(1, len(returns) // 200)
-        kernel = np.ones(window) / window
-        smooth = np.convolve(returns, kernel, mode="valid")
-        steps = steps[window - 1:]
-        keep = np.linspace(0, len(smooth) - 1, min(len(smooth), 600)).astype(int)
-        steps, smooth = steps[keep], smooth[keep]
-    elif shipped.exists():
-        data = np.loadtxt(shipped, delimiter=",", skiprows=1, ndmin=2)
-        steps, smooth = data[:, 0], data[:, 1]
+    """Plot the training episodes' returns (rolling mean) and the evaluations against PPO's
+    timesteps, and write both as CSV. Episodes flown during a DAgger warm start sit at negative
+    timesteps (the imitation's samples come before PPO's). From the run's ``monitor.csv`` and
+    ``evaluations.npz``, or from the CSVs shipped beside a model."""
+    run = next((d for d in (model_dir, model_dir.parent) if (d / "monitor.csv").exists()), None)
+    meta_path = model_dir / "policy.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    evals = None
+    if run is not None:
+        steps, returns = read_monitor(run / "monitor.csv")
+        steps = steps - float((meta.get("behaviour_cloning") or {}).get("samples", 0))
+        window = max(1, len(returns) // 50)
+        smooth = np.convolve(returns, np.ones(window) / window, mode="valid")
+        curve = np.column_stack([steps[window - 1:], smooth])
+        if (run / "evaluations.npz").exists():
+            data = np.load(run / "evaluations.npz")
+            suite = (meta.get("hyperparams", {}).get("eval") or {}).get("suite", "quick")
+            baseline = np.mean([r["return"] for r in run_suite(lambda d: make_agent("baseline", design=d), suite)])
+            evals = np.column_stack([data["timesteps"], data["results"].mean(axis=1),
+                                     np.full(len(data["timesteps"]), baseline)])
+    elif (model_dir / "learning_curve.csv").exists():
+        curve = np.loadtxt(model_dir / "learning_curve.csv", delimiter=",", skiprows=1, ndmin=2)
+        if (model_dir / "evaluations.csv").exists():
+            evals = np.loadtxt(model_dir / "evaluations.csv", delimiter=",", skiprows=1, ndmin=2)
     else:
         return None
     import matplotlib
@@ -55,14 +69,25 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    np.savetxt(out / "learning_curve.csv", np.column_stack([steps, smooth]), delimiter=",",
-               header="timesteps,mean_episode_return", comments="")
+    np.savetxt(out / "learning_curve.csv", curve, delimiter=",", header="timesteps,mean_episode_return", comments="")
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(steps / 1e6, smooth)
-    ax.set_xlabel("timesteps (millions)")
-    ax.set_ylabel("episode return (rolling mean)")
-    ax.set_title(f"learning curve: {model_dir.name}")
+    ax.plot(curve[:, 0] / 1e6, curve[:, 1], label="training episodes (stochastic, random scenarios; rolling mean)")
+    if evals is not None:
+        np.savetxt(out / "evaluations.csv", evals, delimiter=",",
+                   header="timesteps,mean_eval_return,baseline_eval_return", comments="")
+        suite = Path((meta.get("hyperparams", {}).get("eval") or {}).get("suite", "eval")).stem
+        ax.plot(evals[:, 0] / 1e6, evals[:, 1], "o-", label=f"evaluation on the {suite} suite (deterministic)")
+        ax.axhline(evals[0, 2], color="C2", ls="--", label=f"baseline on the {suite} suite")
+    if curve[0, 0] < 0:
+        ax.axvspan(curve[0, 0] / 1e6, 0.0, color="0.9", label="DAgger warm start")
+    if meta.get("selected_at_timesteps"):
+        ax.axvline(meta["selected_at_timesteps"] / 1e6, color="k", ls=":", label="selected model")
+    ax.set_xlabel("PPO timesteps (millions)")
+    ax.set_ylabel("episode return")
+    name = model_dir.parent.name if model_dir.name == "best" else model_dir.name
+    ax.set_title(f"learning curve: {name}")
     ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=100)
     plt.close(fig)

@@ -13,8 +13,11 @@ unless ``--threads`` says otherwise. Runs go under ``runs/`` (ignored by git) un
 With a ``behaviour_cloning`` table PPO starts from the baseline's behaviour by DAgger
 (``agents.imitation``): the baseline flies the training kites for ``teacher_steps`` vector steps,
 its observations set the normaliser and the policy's action mean is fitted to its actions, then
-``rounds`` of the policy flying with the baseline labelling; PPO then trains the critic first
-(clip 0.005 for ``critic_warmup_fraction`` of the run). The reported wall-clock time includes it.
+``rounds`` of the policy flying with the baseline labelling. With a ``residual`` table the policy
+learns a correction to the baseline instead (``agents.residual``: the rudder command is the
+baseline's plus ``scale`` times the policy's, and the policy sees the baseline's command). With
+``critic_warmup_fraction`` PPO trains the critic first (clip 0.005 for that fraction of the run).
+The reported wall-clock time includes the warm start.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pathlib import Path
 
 ENV_ID = "TidalKite-v0"
 META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps",
-             "behaviour_cloning")
+             "behaviour_cloning", "residual", "critic_warmup_fraction")
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -101,9 +104,18 @@ def main(argv=None) -> int:
     run = args.out or Path("runs") / f"{args.algo}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
     run.mkdir(parents=True, exist_ok=True)
 
+    residual = cfg.get("residual")
+    if residual is not None and cfg.get("behaviour_cloning"):
+        raise SystemExit("residual and behaviour_cloning: choose one warm start")
+
+    def with_residual(v):
+        from agents.residual import ResidualVecEnv
+
+        return v if residual is None else ResidualVecEnv(v, float(residual["scale"]), env_kwargs)
+
     venv = KiteVecEnv.make(designs, **env_kwargs)
     venv.seed(args.seed)
-    venv = VecMonitor(venv, filename=str(run / "monitor.csv"))
+    venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")))
     if args.resume:
         venv = VecNormalize.load(str(args.resume.parent / NORMALIZE_FILE), venv)
         venv.training = True
@@ -130,22 +142,28 @@ def main(argv=None) -> int:
                          progress=not args.no_progress)
         bc_info["wall_clock_s"] = time.perf_counter() - t_bc
         print(f"imitation: {bc_info['samples']} labelled samples, action MSE per round {bc_info['mse']}")
-        # the critic learns first: the policy barely moves (clip 0.005) for a fraction of the run
-        base_clip = float(cfg.get("clip_range", 0.2))
-        warm = float(bc.get("critic_warmup_fraction", 0.05))
-        model.clip_range = _warm_clip(base_clip, warm)
         venv.reset()
+    warm = float(cfg.get("critic_warmup_fraction", 0.0))
+    if warm > 0.0 and not args.resume:
+        if args.algo != "ppo":
+            raise SystemExit("critic_warmup_fraction: a PPO clip-range schedule only")
+        # the critic learns first: the warm-started policy barely moves (clip 0.005) for a while
+        model.clip_range = _warm_clip(float(cfg.get("clip_range", 0.2)), warm)
 
     n_envs = venv.num_envs
     ev = cfg.get("eval", {})
     suite = load_suite(ev.get("suite", "quick"))
-    eval_env = VecNormalize(VecMonitor(KiteVecEnv.for_suite(suite, **env_kwargs)), training=False, norm_reward=False)
+    eval_env = VecNormalize(with_residual(VecMonitor(KiteVecEnv.for_suite(suite, **env_kwargs))), training=False,
+                            norm_reward=False)
 
     class SaveStats(BaseCallback):
         """On a new best evaluation, the training statistics go beside the best model."""
 
+        selected_at = None
+
         def _on_step(self) -> bool:
             venv.save(str(run / "best_vecnormalize.pkl"))
+            SaveStats.selected_at = int(self.parent.num_timesteps)
             return True
 
     class SuiteEval(EvalCallback):
@@ -167,7 +185,8 @@ def main(argv=None) -> int:
         CheckpointCallback(save_freq=max(1, int(cfg.get("checkpoint_freq_steps", 1e6)) // n_envs),
                            save_path=str(run / "checkpoints"), save_vecnormalize=True),
         SuiteEval(eval_env, n_eval_episodes=len(suite), eval_freq=max(1, int(ev.get("freq_steps", 5e5)) // n_envs),
-                  best_model_save_path=str(run), deterministic=True, callback_on_new_best=SaveStats(), verbose=0),
+                  best_model_save_path=str(run), log_path=str(run), deterministic=True,
+                  callback_on_new_best=SaveStats(), verbose=0),
     ]
     t0 = time.perf_counter()
     model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
@@ -178,7 +197,7 @@ def main(argv=None) -> int:
     meta = {"algo": args.algo, "env_id": ENV_ID, "designs": designs, "env_kwargs": env_kwargs,
             "config": str(args.config), "hyperparams": {k: v for k, v in cfg.items() if k != "policy_kwargs"},
             "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": int(model.num_timesteps),
-            "behaviour_cloning": bc_info,
+            "behaviour_cloning": bc_info, "residual": residual,
             "wall_clock_s": wall, "threads": args.threads,
             "command": " ".join(["python", "scripts/train.py", *(argv or sys.argv[1:])])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
@@ -189,7 +208,8 @@ def main(argv=None) -> int:
         if (run / "best_vecnormalize.pkl").exists():
             shutil.copy(run / "best_vecnormalize.pkl", best / NORMALIZE_FILE)
         (best / META_FILE).write_text(json.dumps({**meta, "selected": "best evaluation on the suite "
-                                                  f"{ev.get('suite', 'quick')}"}, indent=1) + "\n")
+                                                  f"{ev.get('suite', 'quick')}",
+                                                  "selected_at_timesteps": SaveStats.selected_at}, indent=1) + "\n")
     print(f"trained {model.num_timesteps} steps in {wall / 60:.1f} min; wrote {run}/")
     return 0
 

@@ -71,7 +71,7 @@ def test_suite_env_replays_the_benchmark_scenarios():
 
 
 TINY = {
-    "ppo": ["n_steps=64", "batch_size=128", "n_epochs=2",
+    "ppo": ["n_steps=64", "batch_size=64", "n_epochs=2",
             "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=40,epochs=1,batch_size=64}"],
     "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
     "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
@@ -94,6 +94,8 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     assert list((out / "checkpoints").glob("*.zip"))
     meta = json.loads((out / "policy.json").read_text())
     assert meta["algo"] == algo and meta["timesteps"] >= steps
+    best = json.loads((out / "best" / "policy.json").read_text())
+    assert 0 < best["selected_at_timesteps"] <= meta["timesteps"]
     if algo == "ppo":                                          # the DAgger warm start ran
         assert meta["behaviour_cloning"]["rounds"] == 1 and meta["behaviour_cloning"]["samples"] == 2 * 40 * 3
     policy = load_policy(out)
@@ -103,6 +105,27 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     assert action.shape == (1,) and np.all(np.abs(action) <= 1.0)
     batch, _ = policy.predict(np.stack([obs, obs]))
     assert batch.shape == (2, 1)
+
+
+def test_tiny_residual_run_loads_as_a_correction_over_each_designs_baseline(tmp_path):
+    import train
+
+    from agents.residual import ResidualPolicy
+
+    out = tmp_path / "residual"
+    assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo_residual.toml"),
+                       "--total-timesteps", "1024", "--out", str(out), "--no-progress", "--hyperparams",
+                       "n_steps=64", "batch_size=64", "n_epochs=2", "designs={deep_green=2,ncsu_fullscale=1}",
+                       "eval={suite='quick',freq_steps=600}"]) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["residual"] == {"scale": 0.3}
+    policy = load_policy(out)
+    assert isinstance(policy, ResidualPolicy) and policy.correction.obs_mean.shape == (19,)
+    ncsu = policy.for_design("ncsu_fullscale")
+    assert ncsu.baseline.design.name == "ncsu_fullscale"
+    result = run_episode(policy, {"design": "ncsu_fullscale", "flow": {"speed": 1.6}, "depth": 50.0,
+                                  "duration_s": 10.0})
+    assert np.isfinite(result["mean_power_w"])
 
 
 def test_save_load_round_trip_with_vecnormalize(tmp_path):
@@ -140,3 +163,18 @@ def test_evaluate_script_on_the_quick_suite(tmp_path):
     assert evaluate.main([str(run), "--suite", "quick", "--out", str(out)]) == 0
     assert (out / "run_quick" / "results.json").exists() and (out / "baseline_quick" / "results.json").exists()
     assert (out / "run" / "learning_curve.png").exists()
+
+
+def test_shipped_policy_loads_and_flies_with_its_statistics(tmp_path):
+    import evaluate
+
+    shipped = ROOT / "agents" / "pretrained" / "ppo_power"
+    policy = load_policy(shipped)
+    meta = policy.meta
+    assert meta["algo"] == "ppo" and meta["seed"] == 1 and meta["selected_at_timesteps"] > 0
+    assert meta["command"].startswith("python scripts/train.py --algo ppo --config configs/train/ppo.toml")
+    assert policy.obs_mean.shape == (18,) and np.all(policy.obs_var > 0)
+    result = run_episode(policy, {"design": "deep_green", "flow": {"speed": 1.6, "direction_deg": 80.0},
+                                  "depth": 50.0, "duration_s": 60.0, "seed": 2})
+    assert not result["terminated"] and result["mean_power_w"] > 0.1 * result["loyd_power_w"]
+    assert evaluate.learning_curve(shipped, tmp_path) == tmp_path / "learning_curve.png"
