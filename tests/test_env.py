@@ -207,13 +207,13 @@ def test_render_rgb_array():
 
 def test_record_video_wrapper_records(tmp_path):
     pytest.importorskip("moviepy")
-    env = gym.wrappers.RecordVideo(gym.make("TidalKite-v0", render_mode="rgb_array"), str(tmp_path),
+    env = gym.wrappers.RecordVideo(gym.make("TidalKite-v0", render_mode="rgb_array"), str(tmp_path / "videos"),
                                    episode_trigger=lambda e: True, video_length=20)
     env.reset(seed=0)
     for _ in range(25):
         env.step(np.array([0.1], dtype=np.float32))
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 def test_track_task_rewards_flying_along_the_path():
