@@ -17,11 +17,13 @@ from tqdm import tqdm
 from agents.residual import GroupTeachers
 
 
-def collect(venv, steps: int, student=None, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def collect(venv, steps: int, student=None, progress: bool = True,
+            env_config: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Raw observations and teacher actions from ``steps`` vector steps of a ``VecNormalize`` over a
     :class:`KiteVecEnv`. The teacher sees the original observations and acts, or, with a
-    ``student`` (an SB3 policy on normalised observations), only labels while the student acts."""
-    teachers = GroupTeachers(venv.unwrapped)
+    ``student`` (an SB3 policy on normalised observations), only labels while the student acts.
+    ``env_config``: the env keywords the kites were made with (the teachers' depth limits)."""
+    teachers = GroupTeachers(venv.unwrapped, env_config)
     starts = np.ones(venv.num_envs, dtype=bool)
     venv.reset()
     obs = venv.get_original_obs()
@@ -42,15 +44,15 @@ def collect(venv, steps: int, student=None, progress: bool = True) -> tuple[np.n
 
 
 def dagger(venv, policy, teacher_steps: int, rounds: int, round_steps: int, epochs: int, batch_size: int,
-           lr: float, seed: int, progress: bool = True) -> dict:
+           lr: float, seed: int, progress: bool = True, env_config: dict | None = None) -> dict:
     """Teacher rollouts, cloning, then ``rounds`` of student rollouts labelled by the teacher."""
-    x, y = collect(venv, teacher_steps, progress=progress)
+    x, y = collect(venv, teacher_steps, progress=progress, env_config=env_config)
     fit_obs_normalizer(venv, x)
-    losses = [clone(policy, venv.normalize_obs(x), y, epochs, batch_size, lr, seed)]
+    losses = [clone(policy, venv.normalize_obs(x), y, epochs, batch_size, lr, seed, progress)]
     for r in range(rounds):
-        xr, yr = collect(venv, round_steps, student=policy, progress=progress)
+        xr, yr = collect(venv, round_steps, student=policy, progress=progress, env_config=env_config)
         x, y = np.concatenate([x, xr]), np.concatenate([y, yr])
-        losses.append(clone(policy, venv.normalize_obs(x), y, epochs, batch_size, lr, seed + r + 1))
+        losses.append(clone(policy, venv.normalize_obs(x), y, epochs, batch_size, lr, seed + r + 1, progress))
     return {"samples": int(len(x)), "rounds": rounds, "mse": losses}
 
 
@@ -63,7 +65,7 @@ def fit_obs_normalizer(vec_normalize, obs: np.ndarray) -> None:
 
 
 def clone(policy, obs_norm: np.ndarray, actions: np.ndarray, epochs: int = 10, batch_size: int = 2048,
-          lr: float = 1e-3, seed: int = 0) -> float:
+          lr: float = 1e-3, seed: int = 0, progress: bool = True) -> float:
     """Fit the policy's action mean to the teacher's actions (MSE); returns the final loss."""
     gen = torch.Generator().manual_seed(seed)
     x = torch.as_tensor(obs_norm, dtype=torch.float32)
@@ -71,7 +73,7 @@ def clone(policy, obs_norm: np.ndarray, actions: np.ndarray, epochs: int = 10, b
     params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
     opt = torch.optim.Adam(params, lr=lr)
     loss = torch.tensor(0.0)
-    for _ in tqdm(range(epochs), desc="behaviour cloning", unit="epoch"):
+    for _ in tqdm(range(epochs), desc="behaviour cloning", unit="epoch", disable=not progress):
         perm = torch.randperm(len(x), generator=gen)
         for i in range(0, len(x), batch_size):
             idx = perm[i:i + batch_size]

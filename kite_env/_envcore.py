@@ -82,9 +82,10 @@ def work_size(n_terms: int) -> int:
 
 
 @njit(**_JIT)
-def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, global_path_search):
+def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
     """Write the observation and info of one kite; returns (depth, height, reference speed, path
-    distance, course error)."""
+    distance, course error). ``just_reset``: the kite starts an episode (no twist yet; the closest
+    point on the path is searched over the whole path)."""
     x = ks[KS_X:KS_X + 13]
     t = ks[KS_T]
     m = mean_flow_t(t, x[5], row, sv, st, sh)
@@ -117,7 +118,7 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, global_path_search):
     obs[O_SEABED_MARGIN] = (height - ep[E_SEABED]) / water
     obs[O_FLOW_SPEED] = flow_speed
     # the tether twists with the net turning of the kite: figure eights unwind it, loops wind it up
-    if global_path_search:
+    if just_reset:
         ks[KS_TWIST] = 0.0
     else:
         ks[KS_TWIST] += math.atan2(math.sin(course - ks[KS_COURSE]), math.cos(course - ks[KS_COURSE]))
@@ -126,7 +127,7 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, global_path_search):
     dist = 0.0
     course_err = 0.0
     if ep[E_TASK] == 1.0:
-        window = math.pi if global_path_search else PATH_WINDOW
+        window = math.pi if just_reset else PATH_WINDOW
         s, dist, path_course = closest_point_t(az, el, ks[KS_PATH], ks[KS_PATH + 1], ks[KS_PATH + 2],
                                                ks[KS_PATH + 3], ks[KS_PATH_S], window)
         ks[KS_PATH_S] = s
@@ -228,30 +229,33 @@ def env_step_single(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep,
 
 
 @njit(**_JIT)
+def _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+               rewards, ends, truncs):
+    """Kite ``i`` of a batch: :func:`env_step_one` with its results written to the batch arrays."""
+    rewards[i], ends[i], truncs[i] = env_step_one(actions[i], kites[i], prm, hcoef, hshape, henv, hspan, rows[i],
+                                                  knots[i], ep, work[i], aux[i], obs[i], info[i])
+
+
+@njit(**_JIT)
 def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
                     rewards, ends, truncs):
     for i in range(kites.shape[0]):
-        r, e, tr = env_step_one(actions[i], kites[i], prm, hcoef, hshape, henv, hspan, rows[i], knots[i], ep,
-                                work[i], aux[i], obs[i], info[i])
-        rewards[i] = r
-        ends[i] = e
-        truncs[i] = tr
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+                   rewards, ends, truncs)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
 def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
                       rewards, ends, truncs):
+    """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
     for i in prange(kites.shape[0]):
-        r, e, tr = env_step_one(actions[i], kites[i], prm, hcoef, hshape, henv, hspan, rows[i], knots[i], ep,
-                                work[i], aux[i], obs[i], info[i])
-        rewards[i] = r
-        ends[i] = e
-        truncs[i] = tr
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+                   rewards, ends, truncs)
 
 
 @njit(**_JIT)
 def env_observe_one(ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, work, aux, obs, info):
-    """Loads, observation and info of a kite just reset (global path search)."""
+    """Loads, observation and info of a kite just reset."""
     sv, st, sh = _SV, _ST, _SH
     x = ks[KS_X:KS_X + 13]
     _core.rhs(ks[KS_T], x, ks[KS_DELTA], prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work[0:13],

@@ -103,7 +103,7 @@ class TidalKiteVectorEnv(VectorEnv):
                 final_obs = np.full(self.num_envs, None, dtype=object)
                 for i in ended:
                     final_obs[i] = b.obs[i].copy()
-                final_info = {k: v.copy() for k, v in infos.items()}
+                final_info = infos                 # fresh arrays: the resets below write only the batch
                 mask = np.zeros(self.num_envs, dtype=np.bool_)
                 mask[ended] = True
                 for i in ended:

@@ -139,7 +139,7 @@ def main(argv=None) -> int:
         bc_info = dagger(venv, model.policy, int(bc["teacher_steps"]), int(bc.get("rounds", 3)),
                          int(bc.get("round_steps", bc["teacher_steps"])), int(bc.get("epochs", 10)),
                          int(bc.get("batch_size", 4096)), float(bc.get("lr", 1e-3)), args.seed,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, env_config=env_kwargs)
         bc_info["wall_clock_s"] = time.perf_counter() - t_bc
         print(f"imitation: {bc_info['samples']} labelled samples, action MSE per round {bc_info['mse']}")
         venv.reset()
