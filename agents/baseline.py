@@ -38,7 +38,7 @@ import numpy as np
 from agents.base import Agent
 from kite_env._config import check_number, configs_dir, load_toml, merge_config
 from kite_env.batch import default_config as env_default_config
-from kite_env.batch import depth_limits
+from kite_env.batch import FREE_CONFIG_KEYS, depth_limits, reference_path
 from kite_env.design import KiteDesign, load_design
 from kite_env.path import FigureEight, closest_point_t, great_circle_t, lemniscate_t
 
@@ -95,7 +95,7 @@ class FigureEightController(Agent):
                  env_config: dict | None = None):
         self.design = load_design(design) if not isinstance(design, KiteDesign) else design
         self.config = baseline_config(self.design.name, config)
-        env_cfg = merge_config(env_default_config(), env_config, "env_config")
+        env_cfg = merge_config(env_default_config(), env_config, "env_config", FREE_CONFIG_KEYS)
         self.surface_limit, self.seabed_limit, self.margin = depth_limits(self.design, env_cfg["limits"])
         self.radius = self.design.sphere_radius_m
         self.delta_max = self.design.rudder.max_deflection_rad
@@ -104,7 +104,7 @@ class FigureEightController(Agent):
             raise ValueError(f"baseline.mode: {c['mode']!r} is not one of ['figure_eight', 'constant']")
         if c["guidance"] not in ("attractor", "lookahead"):
             raise ValueError(f"baseline.guidance: {c['guidance']!r} is not one of ['attractor', 'lookahead']")
-        self.path_cfg = env_cfg["path"]
+        self.env_cfg = env_cfg
         check_number("baseline.c1", c["c1"], 0.0, 10.0, lo_open=True)
         check_number("baseline.turn_radius_deg", c["turn_radius_deg"], 1.0, 60.0)
         check_number("baseline.authority", c["authority"], 0.0, 1.0, lo_open=True)
@@ -115,9 +115,7 @@ class FigureEightController(Agent):
         return (self.surface_limit + self.seabed_limit) / max(1.0 - total, 1e-6)
 
     def reference_path(self, water_depth_m: float) -> FigureEight:
-        p = self.path_cfg
-        return FigureEight.fitted(self.radius, water_depth_m, self.surface_limit, self.seabed_limit, self.margin,
-                                  p["width_deg"], p["height_deg"], p["placement"])
+        return reference_path(self.design, water_depth_m, self.env_cfg["limits"], self.env_cfg["path"])
 
     def band(self, obs: np.ndarray) -> tuple[float, float]:
         """Elevation floor and ceiling (rad) between the depth limits plus margins."""

@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from kite_env.benchmark import scenario_options
 from kite_env.vector import TidalKiteVectorEnv
 
 
@@ -66,7 +67,7 @@ class KiteVecEnv(VecEnv):
             mask[i] = True
             seeds = [None] * g.num_envs
             seeds[i] = int(sc.get("seed", 0))
-            g.reset(seed=seeds, options={"flow": sc["flow"], "depth": float(sc["depth"]), "reset_mask": mask})
+            g.reset(seed=seeds, options={**scenario_options(sc), "reset_mask": mask})
 
     def reset(self):
         obs = []

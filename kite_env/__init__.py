@@ -18,7 +18,9 @@ if "TidalKite-v0" not in registry:
         id="TidalKite-v0",
         entry_point="kite_env.env:TidalKiteEnv",
         vector_entry_point="kite_env.vector:TidalKiteVectorEnv",
-        max_episode_steps=3000,        # the default episode_length_s / control_period_s
+        # no step limit here: the env truncates itself after episode_length_s (one source of the
+        # episode length, in seconds whatever the control period)
+        max_episode_steps=None,
     )
 
 __all__ = ["KiteDesign", "load_design", "TidalFlow", "SiteTable", "KitePlant", "FORCE_SOURCES", "simulate",

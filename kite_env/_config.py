@@ -44,17 +44,30 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def merge_config(defaults: Mapping[str, Any], overrides: Mapping[str, Any] | None,
-                 where: str = "config") -> dict[str, Any]:
-    """Recursively merge ``overrides`` over a deep copy of ``defaults``; unknown keys raise."""
+                 where: str = "config", free_keys: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Recursively merge ``overrides`` over a deep copy of ``defaults``; unknown keys raise, except
+    inside the top-level ``free_keys``: mappings whose keys their consumer checks (merged as given)."""
     merged = copy.deepcopy(dict(defaults))
     for key, value in (overrides or {}).items():
         if key not in merged:
             raise ValueError(f"{where}: unknown key {key!r}; allowed: {sorted(merged)}")
-        if isinstance(merged[key], dict) and isinstance(value, Mapping):
+        if key in free_keys and isinstance(merged[key], dict) and isinstance(value, Mapping):
+            merged[key] = _merge_free(merged[key], value)
+        elif isinstance(merged[key], dict) and isinstance(value, Mapping):
             merged[key] = merge_config(merged[key], value, f"{where}.{key}")
         else:
             merged[key] = copy.deepcopy(value)
     return merged
+
+
+def _merge_free(base: dict, overrides: Mapping) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if isinstance(out.get(key), dict) and isinstance(value, Mapping):
+            out[key] = _merge_free(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
 
 
 # --- validation helpers: every error names the field and the allowed range ----------------------

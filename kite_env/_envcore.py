@@ -28,7 +28,8 @@ KS_PATH_S = 17        # last path parameter (track task)
 KS_PATH = 18          # 4: the kite's reference figure eight, azimuth and elevation of its centre, a, b (rad)
 KS_COURSE = 22        # the course at the last step, rad
 KS_TWIST = 23         # the tether's accumulated twist: the net turning of the course, rad
-KS_SIZE = 24
+KS_POWER_REF = 24     # W, the power that earns w_power per step (rated power, or the episode's Loyd limit)
+KS_SIZE = 25
 
 # env parameters
 E_DT, E_MAX_STEPS = 0, 2
@@ -62,11 +63,19 @@ OBS_HIGH = (_PI, 0.5 * _PI, 100.0, 100.0, 1.0, 1.0, 100.0, _PI, 0.5 * _PI, 10.0,
 INFO_KEYS = ("t_s", "power_w", "tension_n", "alpha", "beta", "speed_m_s", "depth_m", "height_m", "rudder_rad",
              "flow_speed_m_s", "flow_direction_deg", "tether_twist_turns")
 I_CLAMPED = len(INFO_KEYS)     # the hydrodynamic envelope flag, kept as a float in the buffer
-I_SIZE = I_CLAMPED + 1
+# the reward's terms, written by the step (zero at a reset): they sum to the reward; penalties are <= 0
+REWARD_TERMS = ("power", "track", "depth_margin", "over_tension", "rudder_rate", "envelope", "termination")
+REWARD_KEYS = tuple(f"reward_{term}" for term in REWARD_TERMS)
+I_REWARD = I_CLAMPED + 1
+(I_R_POWER, I_R_TRACK, I_R_DEPTH, I_R_TENSION, I_R_RATE, I_R_ENVELOPE,
+ I_R_TERMINATION) = range(I_REWARD, I_REWARD + len(REWARD_TERMS))
+I_POWER_REF = I_REWARD + len(REWARD_TERMS)     # the kite's KS_POWER_REF, written at the reset
+I_SIZE = I_POWER_REF + 1
 
 # episode end
 END_NONE, END_SEABED, END_SURFACE, END_TETHER, END_NON_FINITE, END_STALL, END_TWIST = 0, 1, 2, 3, 4, 5, 6
 END_REASONS = ("", "seabed", "surface", "tether_break", "non_finite", "stall", "tether_twist")
+TRUNCATION_REASON = "time_limit"
 
 MIN_REFERENCE_SPEED = 0.1      # m/s: flow speed floor of the speed ratios (slack water)
 # the env's flows are parametric (site tables are for KitePlant and simulate): constant placeholders
@@ -209,15 +218,23 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
     frac = ep[E_TENSION_FRAC]
     over = max(0.0, (aux[A_TENSION] / prm[_core.P_TBREAK] - frac) / (1.0 - frac))
     rate = (delta - delta0) / (prm[P_ACT_RATE] * dt)
+    r_power = 0.0
+    r_track = 0.0
     if ep[E_TASK] == 1.0:
         sig = ep[E_TRACK_SIGMA]
-        gain = ep[E_W_TRACK] * math.exp(-(dist / sig) ** 2) * 0.5 * (1.0 + math.cos(course_err))
+        r_track = ep[E_W_TRACK] * math.exp(-(dist / sig) ** 2) * 0.5 * (1.0 + math.cos(course_err))
     else:
-        gain = ep[E_W_POWER] * aux[A_POWER] / prm[_core.P_PRATED]
-    reward = (gain - ep[E_W_DEPTH] * (near_surface * near_surface + near_seabed * near_seabed)
-              - ep[E_W_TENSION] * over * over - ep[E_W_RATE] * rate * rate - ep[E_W_ENVELOPE] * aux[A_CLAMPED])
-    if end != END_NONE:
-        reward -= ep[E_W_TERMINAL]
+        r_power = ep[E_W_POWER] * aux[A_POWER] / ks[KS_POWER_REF]
+    info[I_R_POWER] = r_power
+    info[I_R_TRACK] = r_track
+    info[I_R_DEPTH] = -ep[E_W_DEPTH] * (near_surface * near_surface + near_seabed * near_seabed)
+    info[I_R_TENSION] = -ep[E_W_TENSION] * over * over
+    info[I_R_RATE] = -ep[E_W_RATE] * rate * rate
+    info[I_R_ENVELOPE] = -ep[E_W_ENVELOPE] * aux[A_CLAMPED]
+    info[I_R_TERMINATION] = -ep[E_W_TERMINAL] if end != END_NONE else 0.0
+    reward = 0.0
+    for k in range(I_REWARD, I_POWER_REF):
+        reward += info[k]
     truncated = ks[KS_STEP] >= ep[E_MAX_STEPS]
     return reward, end, truncated
 

@@ -17,9 +17,10 @@ import numpy as np
 from kite_env import _core, _envcore
 from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
-from kite_env.flow import FLOW_ROW_SIZE, TidalFlow
+from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.plant import KitePlant, initial_state
+from kite_env.trim import glide_figures, loyd_power_w
 
 
 def default_config() -> dict[str, Any]:
@@ -27,10 +28,10 @@ def default_config() -> dict[str, Any]:
     each reset, ``None`` means "scaled to the design" as noted."""
     return {
         "design": "deep_green",            # name or path of a design, or a KiteDesign
-        "design_overrides": {},            # top-level KiteDesign fields to replace
-        "task": "power",                   # "power" (electrical power) or "track" (the reference eight)
+        "design_overrides": {},            # KiteDesign fields to replace, e.g. {"tether": {"length_m": 100.0}}
+        "task": "power",                   # "power" (electrical power; needs a turbine) or "track" (the reference eight)
         "control_period_s": 0.1,           # s, one env step
-        "episode_length_s": 300.0,         # s, truncation
+        "episode_length_s": 300.0,         # s, truncation (the one episode length; max_episode_steps = this / period)
         "flow": {
             "speed_m_s": [1.0, 2.5],       # m/s, surface speed
             "direction_deg": [0.0, 360.0], # deg, towards; the observation is flow-relative
@@ -52,7 +53,8 @@ def default_config() -> dict[str, Any]:
             "time_s": 3.0,                 # ... for this long ends the episode
         },
         "reward": {
-            "power": 1.0,                  # x electrical power / rated power (task "power")
+            "power": 1.0,                  # x electrical power / the power scale (task "power")
+            "scale": "rated",              # power scale: "rated" power, or "loyd": Loyd's limit of the episode's flow
             "track": 1.0,                  # x exp(-(d/sigma)^2) (1 + cos(course error))/2 (task "track")
             "track_sigma_deg": 3.0,        # deg
             "depth_margin": 1.0,           # x ((zone - margin)/zone)^2 inside each limit's zone
@@ -70,10 +72,41 @@ def default_config() -> dict[str, Any]:
     }
 
 
-_RANGE_BOUNDS = {
-    "speed_m_s": (0.0, 5.0), "direction_deg": (-360.0, 720.0), "turbulence_intensity": (0.0, 0.5),
-    "turbulence_time_s": (0.1, 3600.0), "shear_exponent": (0.0, 1.0), "water_depth_m": (5.0, 1000.0),
+# the drawn flow quantities: config key -> (TidalFlow keyword, allowed range)
+FLOW_RANGES = {
+    "speed_m_s": ("speed", 0.0, 5.0), "direction_deg": ("direction_deg", -360.0, 720.0),
+    "turbulence_intensity": ("turbulence_intensity", 0.0, 0.5),
+    "turbulence_time_s": ("turbulence_time_s", 0.1, 3600.0), "shear_exponent": ("shear_exponent", 0.0, 1.0),
+    "water_depth_m": ("water_depth_m", 5.0, 1000.0),
 }
+# TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
+FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "ebb_direction_deg", "shear_reference_height_m", "seed")
+RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
+FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
+POWER_SCALES = ("rated", "loyd")
+
+
+def has_turbine(design: KiteDesign) -> bool:
+    t = design.turbine
+    return t.count > 0 and t.diameter_m > 0.0 and t.power_coefficient > 0.0
+
+
+def episode_length_kwargs(kwargs: dict[str, Any], max_episode_steps: int | None) -> dict[str, Any]:
+    """Env keywords with ``max_episode_steps`` (control periods, gymnasium's name) turned into the
+    one episode length, ``episode_length_s``; both given and unequal is an error."""
+    if max_episode_steps is None:
+        return kwargs
+    steps = int(check_number("max_episode_steps", max_episode_steps, 1, 1e9))
+    if steps != max_episode_steps:
+        raise ValueError(f"max_episode_steps: expected a whole number of steps, got {max_episode_steps!r}")
+    cfg = kwargs.get("config") or {}
+    dt = float(kwargs.get("control_period_s", cfg.get("control_period_s", default_config()["control_period_s"])))
+    length = steps * dt
+    given = kwargs.get("episode_length_s", cfg.get("episode_length_s"))
+    if given is not None and abs(float(given) - length) > 1e-9 * max(length, 1.0):
+        raise ValueError(f"max_episode_steps: {steps} steps of {dt} s are {length} s, but episode_length_s is "
+                         f"{given}: give one of them")
+    return {**kwargs, "episode_length_s": length}
 
 
 def depth_limits(design: KiteDesign, limits: dict) -> tuple[float, float, float]:
@@ -86,6 +119,20 @@ def depth_limits(design: KiteDesign, limits: dict) -> tuple[float, float, float]
     margin = check_number("limits.margin_m", 0.09 * radius if limits["margin_m"] is None else limits["margin_m"],
                           0.0, 1000.0, lo_open=True)
     return surface, seabed, margin
+
+
+def reference_path(design: KiteDesign, water_depth_m: float, limits: dict, path: dict) -> FigureEight:
+    """The reference figure eight of a kite of ``design`` in water of this depth, for a config's
+    ``limits`` and ``path`` tables."""
+    surface, seabed, margin = depth_limits(design, limits)
+    return FigureEight.fitted(design.sphere_radius_m, water_depth_m, surface, seabed, margin, *check_path(path))
+
+
+def check_path(path: dict) -> tuple[float, float, str]:
+    """Width (deg), height (deg) and placement of a config's ``path`` table."""
+    return (check_number("path.width_deg", path["width_deg"], 1.0, 170.0),
+            check_number("path.height_deg", path["height_deg"], 0.5, 80.0),
+            check_choice("path.placement", path["placement"], ("low", "centre")))
 
 
 def _check_range(field: str, value, lo: float, hi: float) -> tuple[float, float]:
@@ -104,8 +151,8 @@ class KiteBatch:
     """N kites of one design with per-kite flows, flat arrays for the compiled step."""
 
     def __init__(self, n: int, config: dict[str, Any] | None = None, **kwargs):
-        cfg = merge_config(default_config(), config, "TidalKite-v0")
-        cfg = merge_config(cfg, kwargs, "TidalKite-v0")
+        cfg = merge_config(default_config(), config, "TidalKite-v0", FREE_CONFIG_KEYS)
+        cfg = merge_config(cfg, kwargs, "TidalKite-v0", FREE_CONFIG_KEYS)
         self.n = int(n)
         if self.n < 1:
             raise ValueError(f"num_envs: must be at least 1, got {n}")
@@ -114,22 +161,26 @@ class KiteBatch:
 
     # --- configuration --------------------------------------------------------------------------
     def set_design(self, design, overrides=None) -> None:
+        """Rebuild the batch for a design (a name, a path or a KiteDesign) with ``overrides`` of its
+        fields; every kite needs a reset afterwards."""
         cfg = self.config
-        self.design = load_design(design, **(overrides or {})) if not isinstance(design, KiteDesign) \
-            else design.replace(**(overrides or {}))
+        if not isinstance(overrides or {}, dict):
+            raise ValueError(f"design_overrides: expected a mapping of KiteDesign fields, got {overrides!r}")
+        self.design = load_design(design, **(overrides or {}))
+        cfg["design"] = design
         d = self.design
         radius = d.sphere_radius_m
         self.task = check_choice("task", cfg["task"], ("power", "track"))
+        if self.task == "power" and not has_turbine(d):
+            raise ValueError(f"task: 'power' needs a design with a turbine; {d.name} has none "
+                             "(turbine count, diameter_m or power_coefficient is 0): use task='track'")
         self.dt = check_number("control_period_s", cfg["control_period_s"], 0.01, 1.0)
         self.episode_length_s = check_number("episode_length_s", cfg["episode_length_s"], self.dt, 1e6)
         self.max_steps = int(round(self.episode_length_s / self.dt))
         f = cfg["flow"]
-        unknown = set(f) - set(_RANGE_BOUNDS)
-        if unknown:
-            raise ValueError(f"flow: unknown keys {sorted(unknown)}; allowed: {sorted(_RANGE_BOUNDS)}")
         water_default = [0.8 * radius, 1.05 * radius]
         self.flow_ranges = {k: _check_range(f"flow.{k}", water_default if (k == "water_depth_m" and f[k] is None)
-                                            else f[k], *_RANGE_BOUNDS[k]) for k in _RANGE_BOUNDS}
+                                            else f[k], lo, hi) for k, (_, lo, hi) in FLOW_RANGES.items()}
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
         self.surface_limit, self.seabed_limit, self.margin = depth_limits(d, cfg["limits"])
@@ -138,12 +189,13 @@ class KiteBatch:
         st = cfg["stall"]
         rw = cfg["reward"]
         for k, v in rw.items():
-            check_number(f"reward.{k}", v, 0.0, 1e6)
+            if k != "scale":
+                check_number(f"reward.{k}", v, 0.0, 1e6)
+        self.power_scale = check_choice("reward.scale", rw["scale"], POWER_SCALES)
+        self._glide = glide_figures(d) if self.power_scale == "loyd" and self.task == "power" else None
         check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
-        self.path_width_deg = check_number("path.width_deg", cfg["path"]["width_deg"], 1.0, 170.0)
-        self.path_height_deg = check_number("path.height_deg", cfg["path"]["height_deg"], 0.5, 80.0)
-        self.path_placement = check_choice("path.placement", cfg["path"]["placement"], ("low", "centre"))
+        check_path(cfg["path"])
 
         self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
         self.prm = self.plant.prm
@@ -191,49 +243,51 @@ class KiteBatch:
 
     def reference_path(self, water_depth_m: float) -> FigureEight:
         """The reference figure eight of a kite in water of this depth."""
-        return FigureEight.fitted(self.radius_m, water_depth_m, self.surface_limit, self.seabed_limit, self.margin,
-                                  self.path_width_deg, self.path_height_deg, self.path_placement)
+        return reference_path(self.design, water_depth_m, self.config["limits"], self.config["path"])
 
     # --- scenarios ------------------------------------------------------------------------------
     def draw_scenario(self, rng: np.random.Generator, options: dict | None = None) -> dict[str, Any]:
-        """Flow and start depth from the configured ranges; ``options`` fix parts of it.
+        """Flow and start depth drawn from the configured ranges; ``options`` fix parts of them.
 
+        ``options["flow"]`` fixes the flow quantities it names, by the constructor's names
+        (``speed_m_s``, ``direction_deg``, ...; ``speed`` as TidalFlow calls it) or TidalFlow's keywords
+        that are never drawn (``amplitude``, ``period_s``, ``phase_deg``, ``ebb_direction_deg``,
+        ``shear_reference_height_m``, ``seed`` of the turbulence); the rest is drawn.
+        ``options["start_depth_m"]`` (or ``"depth"``) fixes the start depth, m below the surface.
         Every draw is made whatever the options, in a fixed order, so a generator's stream does not
-        depend on which parts a caller fixed. ``options["flow"]`` is the whole flow (TidalFlow
-        keywords; a missing ``seed`` is the drawn one); ``options["depth"]`` the start depth (m).
+        depend on which parts a caller fixed.
         """
         options = dict(options or {})
-        unknown = set(options) - {"flow", "depth", "design", "reset_mask"}
+        unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: ['depth', 'design', 'flow']")
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {sorted(RESET_OPTIONS)}")
         r = self.flow_ranges
-        drawn = {
-            "speed": float(rng.uniform(*r["speed_m_s"])),
-            "direction_deg": float(rng.uniform(*r["direction_deg"])),
-            "turbulence_intensity": float(rng.uniform(*r["turbulence_intensity"])),
-            "turbulence_time_s": float(rng.uniform(*r["turbulence_time_s"])),
-            "shear_exponent": float(rng.uniform(*r["shear_exponent"])),
-            "water_depth_m": float(rng.uniform(*r["water_depth_m"])),
-        }
+        drawn = {FLOW_RANGES[k][0]: float(rng.uniform(*r[k])) for k in FLOW_RANGES}
         height_fraction = float(rng.uniform(0.35, 0.55))
         depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
-        seed = int(rng.integers(0, 2**31 - 1))
-        flow_kwargs = dict(drawn, seed=seed)
-        if "flow" in options:
-            given = dict(options["flow"])
-            if "site" in given:
-                raise ValueError("reset options: flow 'site' tables are supported by KitePlant and simulate, "
-                                 "not the env")
-            flow_kwargs = {"seed": seed, **given}
-        flow = TidalFlow.from_config(flow_kwargs)
+        drawn["seed"] = int(rng.integers(0, 2**31 - 1))
+        flow = TidalFlow.from_config({**drawn, **_fixed_flow(options.get("flow") or {})})
         water = flow.water_depth_m
-        if "depth" in options:
-            depth = check_number("reset options depth", options["depth"], 0.0, water, lo_open=True, hi_open=True)
+        depth = _one_of(options, "start_depth_m", "depth", "reset options")
+        if depth is not None:
+            depth = check_number("reset options start_depth_m", depth, 0.0, water, lo_open=True, hi_open=True)
         elif depth_draw is not None:
             depth = depth_draw
         else:
             depth = water - height_fraction * self.radius_m
         return {"flow": flow, "depth": depth}
+
+    def power_reference_w(self, flow: TidalFlow, path: FigureEight) -> float:
+        """The power that earns ``reward.power`` per step: the rated power, or (``reward.scale``
+        "loyd") Loyd's limit at the mean flow speed at the centre of the kite's reference figure
+        eight at the start (one number per episode, so the best policy of an episode is the same
+        under either scale)."""
+        if self._glide is None:
+            return float(self.design.turbine.rated_power_w)
+        height = self.radius_m * math.sin(path.params[1])
+        row, _, sv, st, sh = flow.arrays(0.0)
+        speed = float(mean_flow_t(0.0, -height, row, sv, st, sh)[6])
+        return max(float(loyd_power_w(self.design, speed, self._glide)), 1e-3 * self.design.turbine.rated_power_w)
 
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
@@ -255,8 +309,11 @@ class KiteBatch:
         self.truncs[i] = False
         self.rewards[i] = 0.0
         ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
+        ks[_envcore.KS_POWER_REF] = self.power_reference_w(flow, path)
         self.flows[i] = flow
         self.paths[i] = path
+        self.info_buf[i] = 0.0
+        self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
         _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
@@ -277,16 +334,53 @@ class KiteBatch:
         row = self.info_buf[i].tolist()
         out = dict(zip(_envcore.INFO_KEYS, row, strict=False))
         out["hydro_envelope_exceeded"] = row[_envcore.I_CLAMPED] != 0.0
+        out.update(zip(_envcore.REWARD_KEYS, row[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
+        out["power_reference_w"] = row[_envcore.I_POWER_REF]
         out["termination_reason"] = _envcore.END_REASONS[self.ends[i]]
+        out["truncation_reason"] = _envcore.TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
         return out
 
     def infos(self) -> dict[str, np.ndarray]:
         """The infos of all kites as arrays, with gymnasium's ``_key`` masks."""
         out = {k: self.info_buf[:, j].copy() for j, k in enumerate(_envcore.INFO_KEYS)}
         out["hydro_envelope_exceeded"] = self.info_buf[:, _envcore.I_CLAMPED] != 0.0
+        out.update({k: self.info_buf[:, _envcore.I_REWARD + j].copy() for j, k in enumerate(_envcore.REWARD_KEYS)})
+        out["power_reference_w"] = self.info_buf[:, _envcore.I_POWER_REF].copy()
         out["termination_reason"] = np.array(_envcore.END_REASONS, dtype=object)[self.ends]
+        out["truncation_reason"] = np.where(self.truncs & (self.ends == _envcore.END_NONE),
+                                            _envcore.TRUNCATION_REASON, "").astype(object)
         mask = np.ones(self.n, dtype=np.bool_)
         return {**out, **{f"_{k}": mask for k in out}}
 
     def copy_config(self) -> dict[str, Any]:
         return copy.deepcopy(self.config)
+
+
+def _one_of(options: dict, name: str, alias: str, where: str):
+    """``options[name]`` or its alias, not both."""
+    if name in options and alias in options:
+        raise ValueError(f"{where}: give {name!r} or its alias {alias!r}, not both")
+    return options.get(name, options.get(alias))
+
+
+def _fixed_flow(given: dict) -> dict[str, Any]:
+    """TidalFlow keywords of a reset's ``options["flow"]`` (see :meth:`KiteBatch.draw_scenario`)."""
+    if not isinstance(given, dict):
+        raise ValueError(f"reset options flow: expected a mapping, got {given!r}")
+    if "site" in given:
+        raise ValueError("reset options flow: 'site' tables are supported by KitePlant and simulate, not the env")
+    aliases = {flow_key: key for key, (flow_key, _, _) in FLOW_RANGES.items() if flow_key != key}
+    allowed = sorted(FLOW_RANGES) + sorted(aliases) + list(FLOW_FIXED)
+    out = {}
+    for key, value in given.items():
+        name = aliases.get(key, key)
+        if name in FLOW_RANGES:
+            if name != key and name in given:
+                raise ValueError(f"reset options flow: give {name!r} or its alias {key!r}, not both")
+            flow_key, lo, hi = FLOW_RANGES[name]
+            out[flow_key] = check_number(f"reset options flow.{key}", value, lo, hi)
+        elif key in FLOW_FIXED:
+            out[key] = value
+        else:
+            raise ValueError(f"reset options flow: unknown key {key!r}; allowed: {allowed}")
+    return out

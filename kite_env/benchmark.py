@@ -7,17 +7,27 @@ SB3's ``predict(obs, state, episode_start, deterministic) -> (action, state)``, 
 ``design_name -> agent`` for suites that span designs, or an agent with ``for_design(name)`` (one
 built on each design's baseline).
 
-Metrics of an episode: ``mean_power_w`` (over the time flown), ``loyd_power_w`` (Loyd's limit at
-the cube-mean flow speed the kite saw) and ``loyd_efficiency``, ``cycles`` (complete figure
-eights, from the alternation of the turn direction), ``path_error_rms_deg`` (to the env's
-reference figure eight), ``peak_tension_n``, ``rudder_travel_rad``, ``terminated``,
-``termination_reason``, ``envelope_exceeded_fraction`` (time with the response surface clamped:
-power earned there is a flaw of the model, not of the flying) and more.
+A scenario's ``flow`` holds TidalFlow keywords; what it leaves out takes TidalFlow's defaults (no
+shear, 10 s turbulence time scale, ...), not the env's random draws, so a suite file fixes its
+scenarios; only the turbulence seed, if not given, comes from the scenario's ``seed``.
+
+The harness owns the metrics (every script reports these). An episode's record holds sample 0,
+the reset state, and samples 1..n, the states after each control period. Averages are over the
+time flown, samples 1..n; extremes (peak tension, depths) over all samples. Metrics:
+``mean_power_w``, ``energy_kwh``, ``flow_speed_m_s`` (the cube mean of the mean flow speed at the
+kite), ``loyd_power_w`` (Loyd's limit at that speed) and ``loyd_efficiency`` (their ratio),
+``cycles`` (complete figure eights, from the alternation of the turn direction),
+``path_error_rms_deg`` (RMS great-circle distance to the env's reference figure eight),
+``peak_tension_n``, ``rudder_travel_rad``, ``min_depth_m``/``max_depth_m``,
+``envelope_exceeded_fraction`` (time with the response surface clamped: power earned there is a
+flaw of the model, not of the flying), ``return``, ``terminated``, ``truncated`` and
+``termination_reason``.
 """
 
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -26,7 +36,10 @@ from typing import Any
 import numpy as np
 
 from kite_env._config import load_toml, resolve_config
+from kite_env.batch import FLOW_RANGES, has_turbine
+from kite_env.design import load_design
 from kite_env.env import TidalKiteEnv
+from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
 from kite_env.trim import glide_figures, loyd_power_w
@@ -112,6 +125,28 @@ def check_scenario(sc: dict) -> dict:
     return sc
 
 
+def scenario_flow(sc: dict) -> dict[str, Any]:
+    """The reset's ``options["flow"]`` of a scenario: its flow, completed with TidalFlow's defaults
+    for every quantity the env would otherwise draw (not the turbulence seed)."""
+    defaults = inspect.signature(TidalFlow).parameters
+    given = dict(sc["flow"])
+    drawn = {flow_key for key, (flow_key, _, _) in FLOW_RANGES.items() if key not in given}
+    return {**{k: defaults[k].default for k in drawn if k not in given}, **given}
+
+
+def scenario_env_kwargs(sc: dict) -> dict[str, Any]:
+    """The env keywords of a scenario: its ``env`` table, the task ``track`` for a design without a
+    turbine (the power reward needs one), its duration as the episode length."""
+    design = load_design(sc["design"])
+    return {"design": design, "task": "power" if has_turbine(design) else "track",
+            "episode_length_s": float(sc.get("duration_s", 300.0)), **sc.get("env", {})}
+
+
+def scenario_options(sc: dict) -> dict[str, Any]:
+    """The reset options of a scenario."""
+    return {"flow": scenario_flow(sc), "start_depth_m": float(sc["depth"])}
+
+
 def _agent_for(agent, design: str):
     if hasattr(agent, "for_design"):          # an agent built on a design's baseline (agents.residual)
         return agent.for_design(design)
@@ -121,10 +156,9 @@ def _agent_for(agent, design: str):
 def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[str, Any]:
     """Fly one scenario with an agent and measure it; see the module docstring."""
     sc = check_scenario(dict(scenario))
-    duration = float(sc.get("duration_s", 300.0))
-    env = TidalKiteEnv(design=sc["design"], episode_length_s=duration, **sc.get("env", {}))
+    env = TidalKiteEnv(**scenario_env_kwargs(sc))
     ctl = _agent_for(agent, env.design.name)
-    obs, info = env.reset(seed=int(sc.get("seed", 0)), options={"flow": sc["flow"], "depth": float(sc["depth"])})
+    obs, info = env.reset(seed=int(sc.get("seed", 0)), options=scenario_options(sc))
     n = env.batch.max_steps
     rec = {k: np.zeros(n + 1) for k in ("t_s", "azimuth", "elevation", "course", "power_w", "tension_n",
                                          "rudder_rad", "depth_m", "flow_speed_m_s", "reward", "envelope")}
@@ -179,17 +213,33 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     return out
 
 
+def trajectory_record(traj: Trajectory, flow: TidalFlow) -> dict[str, np.ndarray]:
+    """The record :func:`episode_metrics` takes, of a plant :class:`Trajectory` in ``flow`` (the
+    mean flow speed at the kite from the flow itself; no rewards)."""
+    sphere = traj.sphere
+    loads = traj.loads
+    row, _, sv, st, sh = flow.arrays(0.0)
+    speed = np.array([mean_flow_t(float(t), float(z), row, sv, st, sh)[6] for t, z in zip(traj.t, traj.x[:, 5],
+                                                                                          strict=True)])
+    return {"t_s": traj.t, "azimuth": sphere["azimuth"], "elevation": sphere["elevation"], "course": sphere["course"],
+            "power_w": loads["power_w"], "tension_n": loads["tension_n"], "rudder_rad": traj.rudder,
+            "depth_m": loads["depth_m"], "flow_speed_m_s": speed, "reward": np.zeros(len(traj.t)),
+            "envelope": loads["hydro_envelope_exceeded"].astype(float)}
+
+
 def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: float, water_depth_m: float,
                     terminated: bool, truncated: bool, reason: str) -> dict[str, Any]:
-    """The metrics of a recorded episode: ``rec`` holds per-step ``t_s``, ``azimuth``, ``elevation``,
-    ``course`` (rad), ``power_w``, ``tension_n``, ``rudder_rad``, ``depth_m``, ``flow_speed_m_s``,
-    ``reward`` and ``envelope`` (1 where the response surface was clamped), sample 0 the reset."""
+    """The metrics of a recorded episode (see the module docstring): ``rec`` holds per-sample
+    ``t_s``, ``azimuth``, ``elevation``, ``course`` (rad), ``power_w``, ``tension_n``, ``rudder_rad``,
+    ``depth_m``, ``flow_speed_m_s``, ``reward`` and ``envelope`` (1 where the response surface was
+    clamped); sample 0 is the reset."""
     steps = len(rec["t_s"]) - 1
-    power = rec["power_w"][1:]
+    flown = slice(1, None)
+    power = rec["power_w"][flown]
     mean_power = float(np.mean(power)) if steps else 0.0
-    v_cube = float(np.mean(rec["flow_speed_m_s"][1:] ** 3)) ** (1.0 / 3.0) if steps else 0.0
+    v_cube = float(np.mean(rec["flow_speed_m_s"][flown] ** 3)) ** (1.0 / 3.0) if steps else 0.0
     loyd = float(loyd_power_w(design, v_cube, glide_figures(design)))
-    errors = path_error_deg(rec["azimuth"], rec["elevation"], path)
+    errors = path_error_deg(rec["azimuth"][flown], rec["elevation"][flown], path)
     return {
         "design": design.name,
         "flow_speed_m_s": v_cube,
@@ -199,14 +249,14 @@ def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: f
         "loyd_power_w": loyd,
         "loyd_efficiency": mean_power / loyd if loyd > 0 else 0.0,
         "cycles": count_cycles(rec["course"]),
-        "path_error_rms_deg": float(np.sqrt(np.mean(errors**2))),
+        "path_error_rms_deg": float(np.sqrt(np.mean(errors**2))) if steps else 0.0,
         "peak_tension_n": float(rec["tension_n"].max()),
         "breaking_load_n": design.tether.breaking_load_n,
         "rudder_travel_rad": float(np.sum(np.abs(np.diff(rec["rudder_rad"])))),
         "min_depth_m": float(rec["depth_m"].min()),
         "max_depth_m": float(rec["depth_m"].max()),
         "water_depth_m": float(water_depth_m),
-        "envelope_exceeded_fraction": float(np.mean(rec["envelope"][1:])) if steps else 0.0,
+        "envelope_exceeded_fraction": float(np.mean(rec["envelope"][flown])) if steps else 0.0,
         "return": float(np.sum(rec["reward"])),
         "terminated": bool(terminated),
         "truncated": bool(truncated),

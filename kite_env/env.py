@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from kite_env import _envcore
-from kite_env.batch import KiteBatch, default_config
+from kite_env.batch import KiteBatch, default_config, episode_length_kwargs
 
 
 def observation_space(task: str) -> spaces.Box:
@@ -98,13 +98,25 @@ class TidalKiteEnv(gym.Env):
 
     ## Rewards
 
-    Each step, task `power`: `w_power * P_electric / P_rated`; task `track`:
-    `w_track * exp(-(d / sigma)^2) * (1 + cos(course error)) / 2`. Both minus the penalties
-    `w_depth * (s_surface^2 + s_seabed^2)` with `s = max(0, 1 - margin / zone)` the intrusion into
-    the zone inside each depth limit, `w_tension * max(0, (T/T_break - f)/(1 - f))^2`,
-    `w_rate * (rudder rate / max rate)^2`, `w_envelope` per step with the hydrodynamic inputs
-    outside the coefficient table (where the model is extrapolated, so power earned there is not
-    to be trusted), and `w_terminal` once on termination. Weights in `config["reward"]`.
+    Each step, task `power`: `w_power * P_electric / P_ref`, with `P_ref` the rated power
+    (`reward.scale = "rated"`, the default) or Loyd's limit `2/27 rho S V^3 CL^3/CD^2` of the design
+    (tether drag included) at the mean flow speed `V` at the centre of the kite's reference figure
+    eight at the reset (`reward.scale = "loyd"`: one number per episode, which takes the flow
+    speed's cube out of the returns without changing which policy is best in an episode); task
+    `track`: `w_track * exp(-(d / sigma)^2) * (1 + cos(course error)) / 2`. Both plus the
+    penalties, each <= 0:
+
+    | term (`info["reward_<term>"]`) | value |
+    |---|---|
+    | `power` | `w_power * P_electric / P_ref` (task `power`, else 0) |
+    | `track` | `w_track * exp(-(d / sigma)^2) * (1 + cos(course error)) / 2` (task `track`, else 0) |
+    | `depth_margin` | `-w_depth * (s_surface^2 + s_seabed^2)`, `s = max(0, 1 - (margin to the limit) / zone)` |
+    | `over_tension` | `-w_tension * max(0, (T / T_break - f) / (1 - f))^2` |
+    | `rudder_rate` | `-w_rate * ((delta - delta_before) / (max rate * control period))^2` |
+    | `envelope` | `-w_envelope` while the hydrodynamic inputs are outside the coefficient table (the model is extrapolated there, so power earned there is not to be trusted), else 0 |
+    | `termination` | `-w_terminal` on the step that terminates, else 0 |
+
+    The terms sum to the reward. Weights and the scale in `config["reward"]`.
 
     ## Starting State
 
@@ -112,7 +124,15 @@ class TidalKiteEnv(gym.Env):
     right seen from the swivel, pitch 3 deg, body z down the tether, speed 3 times the flow,
     tether just taut. At each reset the flow (speed, direction, turbulence intensity and time
     scale, shear, water depth) and the start depth are drawn from `np_random` over the configured
-    ranges; `reset(options={"flow": {...}, "depth": ..., "design": ...})` fixes them.
+    ranges. `reset(options=...)` fixes parts of the scenario, the rest still drawn:
+
+    * `"flow"`: any of the drawn quantities by the constructor's names (`speed_m_s` or TidalFlow's
+      `speed`, `direction_deg`, `turbulence_intensity`, `turbulence_time_s`, `shear_exponent`,
+      `water_depth_m`), and TidalFlow's keywords the env does not draw (`amplitude`, `period_s`,
+      `phase_deg`, `ebb_direction_deg`, `shear_reference_height_m`, `seed` of the turbulence);
+    * `"start_depth_m"` (or `"depth"`): the start depth, m below the surface;
+    * `"design"`: a design name, path or `KiteDesign`, which persists for later resets (the
+      config's `design_overrides` apply to it; `env.config["design"]` reports it).
 
     ## Episode End
 
@@ -121,26 +141,68 @@ class TidalKiteEnv(gym.Env):
     the kite stalls (|alpha| beyond `stall.alpha_deg`, or slower than `stall.speed_ratio` times
     the flow, for `stall.time_s`), or the tether is twisted by more than `limits.twist_turns`
     (loops flown one way round wind the tether and its power cable up; a figure eight unwinds
-    what it winds); `info["termination_reason"]` names it. Truncated after
-    `episode_length_s` (`max_episode_steps` = 3000 steps of 0.1 s by default).
+    what it winds); `info["termination_reason"]` names it. Truncated by the env itself after
+    `episode_length_s` (300 s: 3000 steps of 0.1 s by default), with
+    `info["truncation_reason"] == "time_limit"`. The episode length has one source:
+    `episode_length_s`, or `max_episode_steps` control periods (the keyword `gymnasium.make_vec`
+    passes); `TidalKite-v0` registers no step limit of its own. (`gymnasium.make(...,
+    max_episode_steps=N)` is gymnasium's own `TimeLimit` wrapper over the env, which the env cannot
+    see: it can end episodes earlier, not later; lengthen them with `episode_length_s`.)
+
+    ## Information
+
+    `info` of `reset` and `step` (floats unless noted; the vector env gives arrays of them):
+
+    | key | what | unit |
+    |---|---|---|
+    | `t_s` | time since the reset | s |
+    | `power_w` | electrical power | W |
+    | `tension_n` | tether tension | N |
+    | `alpha`, `beta` | angle of attack, sideslip | rad |
+    | `speed_m_s` | apparent flow speed at the kite | m/s |
+    | `depth_m`, `height_m` | depth below the surface, height above the seabed | m |
+    | `rudder_rad` | rudder deflection | rad |
+    | `flow_speed_m_s` | mean flow speed at the kite (no turbulence; `V_f` of the observation) | m/s |
+    | `flow_direction_deg` | direction the mean flow flows towards, 0 = north | deg |
+    | `tether_twist_turns` | net turning of the course since the reset | turns |
+    | `hydro_envelope_exceeded` | the response surface's inputs were clamped to its table (bool) | - |
+    | `reward_power`, `reward_track`, `reward_depth_margin`, `reward_over_tension`, `reward_rudder_rate`, `reward_envelope`, `reward_termination` | the reward's terms (0 at a reset) | - |
+    | `power_reference_w` | `P_ref` of the power reward | W |
+    | `termination_reason` | `""`, `"seabed"`, `"surface"`, `"tether_break"`, `"non_finite"`, `"stall"`, `"tether_twist"` (str) | - |
+    | `truncation_reason` | `"time_limit"` on truncation, else `""` (str) | - |
 
     ## Arguments
 
     Keyword arguments override :func:`kite_env.batch.default_config` (nested dicts merge), e.g.
-    `gymnasium.make("TidalKite-v0", design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]})`;
-    `render_mode` is `"rgb_array"` or `"human"`. Unknown keys raise a `ValueError`.
+    `gymnasium.make("TidalKite-v0", design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]},
+    reward={"scale": "loyd"}, design_overrides={"tether": {"length_m": 100.0}})`; `max_episode_steps`
+    sets `episode_length_s` in control periods; `render_mode` is `"rgb_array"` or `"human"`. Unknown
+    keys raise a `ValueError`.
+
+    Copies (`copy.deepcopy`) and pickles of an env continue exactly as the original would.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
-    def __init__(self, render_mode: str | None = None, **kwargs):
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.batch = KiteBatch(1, **kwargs)
+        self.batch = KiteBatch(1, **episode_length_kwargs(kwargs, max_episode_steps))
         self._step_args = None
         self._configure_spaces()
         self._renderer = None
+
+    # the step's cached array views would point into the original's arrays: rebuilt on a copy
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_step_args"] = self._step_args is not None
+        state["_renderer"] = None
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._step_args = self.batch.single_step_args() if state["_step_args"] else None
 
     def _configure_spaces(self) -> None:
         self.observation_space = observation_space(self.batch.task)
@@ -156,17 +218,20 @@ class TidalKiteEnv(gym.Env):
         return self.batch.copy_config()
 
     @property
+    def max_episode_steps(self) -> int:
+        """Steps of the control period in an episode (the env truncates after them)."""
+        return self.batch.max_steps
+
+    @property
     def design(self):
         return self.batch.design
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if options and "design" in options:
-            self.batch.set_design(options["design"])
+            self.batch.set_design(options["design"], self.batch.config["design_overrides"])
         self.batch.reset_kite(0, self.np_random, options)
         self._step_args = self.batch.single_step_args()    # views: valid until the arrays are rebuilt
-        if self._renderer is not None:
-            self._renderer.reset()
         if self.render_mode == "human":
             self.render()
         return self.batch.obs[0].copy(), self.batch.info(0)
@@ -177,6 +242,7 @@ class TidalKiteEnv(gym.Env):
         reward, end, truncated = _envcore.env_step_single(action_value(action), *self._step_args)
         b = self.batch
         b.ends[0] = end
+        b.truncs[0] = truncated
         info = b.info(0)
         if self.render_mode == "human":
             self.render()

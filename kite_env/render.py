@@ -13,12 +13,13 @@ from kite_env.frames import rotation_matrix
 
 
 class Renderer:
-    """Draws kite ``index`` of a :class:`~kite_env.batch.KiteBatch`; ``mode`` is rgb_array or human."""
+    """Draws the kites of a :class:`~kite_env.batch.KiteBatch` one at a time on one figure, each with
+    its recent trace (a kite's trace starts again with its episode); ``mode`` is rgb_array or human."""
 
     TRACE_S = 60.0
     WIDTH_PX, HEIGHT_PX = 640, 480
 
-    def __init__(self, batch, mode: str, index: int = 0):
+    def __init__(self, batch, mode: str):
         import matplotlib
 
         if mode == "rgb_array":
@@ -29,8 +30,9 @@ class Renderer:
 
         self._plt = plt
         self._draw_scene = draw_scene
-        self.batch, self.mode, self.index = batch, mode, index
-        self.trace = deque(maxlen=int(self.TRACE_S / batch.dt))
+        self.batch, self.mode = batch, mode
+        self.traces: dict[int, deque] = {}
+        self.trace_step: dict[int, float] = {}
         dpi = 80
         self.fig = plt.figure(figsize=(self.WIDTH_PX / dpi, self.HEIGHT_PX / dpi), dpi=dpi)
         self.ax = self.fig.add_subplot(1, 1, 1, projection="3d")
@@ -39,15 +41,20 @@ class Renderer:
             plt.ion()
             self.fig.show()
 
-    def reset(self) -> None:
-        self.trace.clear()
-        self._scene_for = None
+    def _trace(self, i: int, x: np.ndarray) -> np.ndarray:
+        step = self.batch.kites[i, _envcore.KS_STEP]
+        trace = self.traces.setdefault(i, deque(maxlen=int(self.TRACE_S / self.batch.dt)))
+        if step <= self.trace_step.get(i, -1.0):            # a new episode since the last frame
+            trace.clear()
+        self.trace_step[i] = step
+        trace.append(x[3:6].copy())
+        return np.array(trace)
 
-    def _scene(self) -> None:
-        b, i = self.batch, self.index
+    def _scene(self, i: int) -> None:
+        b = self.batch
         flow = b.flows[i]
         direction = float(b.info_buf[i, _envcore.INFO_KEYS.index("flow_direction_deg")])
-        key = (flow.water_depth_m, direction)
+        key = (i, flow, direction)
         if self._scene_for == key:
             return
         ax = self.ax
@@ -61,15 +68,15 @@ class Renderer:
         ax.view_init(elev=18, azim=-60 + direction)
         self._scene_for = key
 
-    def render(self):
-        b, i = self.batch, self.index
+    def render(self, i: int = 0):
+        """Kite ``i``'s frame (rgb_array: an array; human: drawn, None)."""
+        b = self.batch
         if b.flows[i] is None:
             return None
-        self._scene()
+        self._scene(i)
         ks = b.kites[i]
         x = ks[_envcore.KS_X:_envcore.KS_X + 13]
-        self.trace.append(x[3:6].copy())
-        tr = np.array(self.trace)
+        tr = self._trace(i, x)
         self.trace_line.set_data_3d(tr[:, 1], tr[:, 0], -tr[:, 2])
         rot = rotation_matrix(x[9:13])
         att = x[3:6] + rot @ b.design.tether.attachment_m

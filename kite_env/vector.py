@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -9,36 +10,39 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from kite_env import _envcore
-from kite_env.batch import KiteBatch
+from kite_env.batch import KiteBatch, episode_length_kwargs
 from kite_env.env import check_action, observation_space
 
 
 class TidalKiteVectorEnv(VectorEnv):
-    """A native vector env of ``TidalKite-v0``: the same observations, rewards and episode ends as
-    N single envs seeded ``seed, seed + 1, ...`` (each kite draws its scenarios from its own
-    generator), stepped by the parallel kernel. All kites share one design; flows are per kite.
+    """A native vector env of ``TidalKite-v0``: the same observations, rewards, infos and episode
+    ends as N single envs seeded ``seed, seed + 1, ...`` (each kite draws its scenarios from its
+    own generator), stepped by the parallel kernel. All kites share one design; flows are per kite.
 
-    Arguments: ``num_envs``; ``autoreset_mode`` (``NEXT_STEP``, the default, or ``SAME_STEP``, with
-    ``info["final_obs"]`` and ``info["final_info"]`` for the kites that ended); ``max_episode_steps``
-    (as ``gymnasium.make_vec`` passes it; sets ``episode_length_s``); every keyword of
+    Arguments: ``num_envs``; ``autoreset_mode``: ``NEXT_STEP`` (the default), ``SAME_STEP`` (with
+    ``info["final_obs"]`` and ``info["final_info"]`` for the kites that ended) or ``DISABLED`` (the
+    caller resets the kites that ended with ``reset(options={"reset_mask": mask})``; stepping one
+    before raises ``gymnasium.error.ResetNeeded``); ``max_episode_steps`` (as ``gymnasium.make_vec``
+    passes it: ``episode_length_s`` in control periods); every keyword of
     :class:`~kite_env.env.TidalKiteEnv`. ``reset(options={"reset_mask": mask, ...})`` resets the
-    kites of the mask only.
+    kites of the mask only; ``options["design"]`` (which persists) needs every kite reset.
+    ``render()`` gives one frame per kite. Copies and pickles continue exactly as the original.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
     PARALLEL_FROM = 8          # fewer kites than this: the serial kernel (thread start-up costs more)
+    AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
 
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs):
-        mode = AutoresetMode(autoreset_mode) if not isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode: {mode} is not supported; use NEXT_STEP or SAME_STEP")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not one of "
+                             f"{[m.value for m in self.AUTORESET_MODES]}") from None
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
-        if max_episode_steps is not None:
-            dt = kwargs.get("control_period_s", 0.1)
-            kwargs["episode_length_s"] = float(max_episode_steps) * float(dt)
-        self.batch = KiteBatch(num_envs, **kwargs)
+        self.batch = KiteBatch(num_envs, **episode_length_kwargs(kwargs, max_episode_steps))
         self.num_envs = self.batch.n
         self.autoreset_mode = mode
         self.render_mode = render_mode
@@ -51,6 +55,13 @@ class TidalKiteVectorEnv(VectorEnv):
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
         self._ready = False
         self._renderer = None
+
+    def __getstate__(self):
+        return {**self.__dict__, "_renderer": None}
+
+    @property
+    def max_episode_steps(self) -> int:
+        return self.batch.max_steps
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         super().reset(seed=seed if isinstance(seed, int) else None)
@@ -68,7 +79,10 @@ class TidalKiteVectorEnv(VectorEnv):
         if mask.shape != (n,):
             raise ValueError(f"reset_mask: expected shape ({n},), got {mask.shape}")
         if "design" in options:
-            self.batch.set_design(options["design"])
+            if not mask.all():
+                raise ValueError("reset options design: a new design rebuilds every kite; reset them all "
+                                 "(no reset_mask, or one that is all True)")
+            self.batch.set_design(options["design"], self.batch.config["design_overrides"])
         for i in np.flatnonzero(mask):
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seeds[i])
@@ -79,9 +93,12 @@ class TidalKiteVectorEnv(VectorEnv):
 
     def step(self, actions):
         if not self._ready:
-            raise RuntimeError("call reset() before step()")
+            raise gym.error.ResetNeeded("call reset() before step()")
         b = self.batch
         a = check_action(actions, self.num_envs)
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+            raise gym.error.ResetNeeded(f"autoreset_mode DISABLED: kites {np.flatnonzero(self._needs_reset).tolist()} "
+                                        "ended; reset them with reset(options={'reset_mask': mask}) first")
         to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         b.step(a, parallel=self.num_envs >= self.PARALLEL_FROM)
         rewards = b.rewards.copy()
@@ -96,7 +113,7 @@ class TidalKiteVectorEnv(VectorEnv):
             truncated[reset_idx] = False
             infos = b.infos()
             self._needs_reset = terminated | truncated
-        else:
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP:
             infos = b.infos()
             ended = np.flatnonzero(terminated | truncated)
             if ended.size:
@@ -111,16 +128,21 @@ class TidalKiteVectorEnv(VectorEnv):
                 infos = b.infos()
                 infos.update({"final_obs": final_obs, "_final_obs": mask, "final_info": final_info,
                               "_final_info": mask})
+        else:
+            infos = b.infos()
+            self._needs_reset = terminated | truncated
         return b.obs.copy(), rewards, terminated, truncated, infos
 
     def render(self):
+        """A tuple of one ``rgb_array`` frame per kite (gymnasium's convention for vector envs)."""
         if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' to the vector env")
             return None
         if self._renderer is None:
             from kite_env.render import Renderer
 
             self._renderer = Renderer(self.batch, "rgb_array")
-        return (self._renderer.render(),)
+        return tuple(self._renderer.render(i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs):
         if self._renderer is not None:

@@ -13,7 +13,8 @@ import kite_env
 from kite_env import TidalKiteEnv, TidalKiteVectorEnv
 from kite_env._envcore import END_REASONS
 
-CALM = {"flow": {"speed": 1.6, "direction_deg": 70.0, "water_depth_m": 110.0}, "depth": 55.0}
+CALM = {"flow": {"speed_m_s": 1.6, "direction_deg": 70.0, "water_depth_m": 110.0, "turbulence_intensity": 0.0,
+                 "turbulence_time_s": 10.0, "shear_exponent": 0.0}, "start_depth_m": 55.0}
 
 
 def test_gymnasium_env_checker_passes_without_warnings():
@@ -47,7 +48,7 @@ def test_types_of_step_results_and_fresh_observations():
     for key in ("power_w", "tension_n", "alpha", "beta", "depth_m", "flow_speed_m_s", "flow_direction_deg",
                 "termination_reason", "hydro_envelope_exceeded"):
         assert key in info
-    assert env.spec.max_episode_steps == 3000
+    assert env.unwrapped.max_episode_steps == 3000 and env.spec.max_episode_steps is None
 
 
 def rollout(env, seed, actions, options=None):
@@ -73,7 +74,7 @@ def test_same_seed_same_episode_and_options_fix_the_scenario():
     np.testing.assert_array_equal(a[1], b[1])
     c = rollout(TidalKiteEnv(), 12, actions)
     assert not np.array_equal(a[0][0], c[0][0])
-    # options fix the scenario whatever the seed
+    # options that fix every drawn quantity fix the scenario whatever the seed
     d = rollout(TidalKiteEnv(), 1, actions[:50], CALM)
     e = rollout(TidalKiteEnv(), 2, actions[:50], {**CALM, "flow": {**CALM["flow"], "seed": 5}})
     f = rollout(TidalKiteEnv(), 3, actions[:50], {**CALM, "flow": {**CALM["flow"], "seed": 5}})
