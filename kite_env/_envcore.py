@@ -137,8 +137,11 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
     course_err = 0.0
     if ep[E_TASK] == 1.0:
         window = math.pi if just_reset else PATH_WINDOW
-        s, dist, path_course = closest_point_t(az, el, ks[KS_PATH], ks[KS_PATH + 1], ks[KS_PATH + 2],
-                                               ks[KS_PATH + 3], ks[KS_PATH_S], window)
+        s, dist, forward = closest_point_t(az, el, ks[KS_PATH], ks[KS_PATH + 1], ks[KS_PATH + 2],
+                                           ks[KS_PATH + 3], ks[KS_PATH_S], window)
+        # the reference eight is flown against its parameter: down through the centre, up-loops at the
+        # ends, away from the seabed (as the baseline flies it)
+        path_course = forward + _PI
         ks[KS_PATH_S] = s
         pl, pp, _, _ = lemniscate_t(s, ks[KS_PATH], ks[KS_PATH + 1], ks[KS_PATH + 2], ks[KS_PATH + 3])
         _, to_kite = great_circle_t(pl, pp, az, el)

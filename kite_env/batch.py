@@ -19,7 +19,7 @@ from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
-from kite_env.plant import KitePlant, initial_state
+from kite_env.plant import KitePlant, check_state, initial_state
 from kite_env.trim import glide_figures, loyd_power_w
 
 
@@ -314,6 +314,20 @@ class KiteBatch:
         self.paths[i] = path
         self.info_buf[i] = 0.0
         self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+                                 self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+
+    def set_state(self, i: int, x) -> None:
+        """Put kite ``i`` (after its reset) in the plant state ``x`` (body velocity, NED position, body
+        rates, quaternion; normalised) at its current time and rudder, and refresh its loads,
+        observation and info; its tether twist counts from here. For constructed states (tests,
+        what-if studies)."""
+        if self.flows[i] is None:
+            raise ValueError(f"set_state: kite {i} has not been reset")
+        x = check_state(x)
+        x[9:13] /= np.linalg.norm(x[9:13])
+        self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
+        self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
         _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 

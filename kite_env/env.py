@@ -93,8 +93,12 @@ class TidalKiteEnv(gym.Env):
     | 15 | (height above seabed - seabed limit) / water depth | - |
     | 16 | mean flow speed V_f at the kite | m/s |
     | 17 | tether twist: the net turning of the course since the reset | turns |
-    | 18 | signed distance to the reference path, + to its right (`track`) | rad |
-    | 19, 20 | sin, cos of the course error to the path (`track`) | - |
+    | 18 | signed distance to the reference path, + to its right facing the way it is flown (`track`) | rad |
+    | 19, 20 | sin, cos of the course error to the path's direction (`track`) | - |
+
+    The reference path is the lemniscate of Booth of `config["path"]` on the tether sphere, flown
+    down through its centre with up-loops at its ends (away from the seabed), as the baseline flies
+    it.
 
     ## Rewards
 

@@ -31,15 +31,10 @@ class TidalKiteVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
     PARALLEL_FROM = 8          # fewer kites than this: the serial kernel (thread start-up costs more)
-    AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
 
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs):
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not one of "
-                             f"{[m.value for m in self.AUTORESET_MODES]}") from None
+        mode = _autoreset_mode(autoreset_mode)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.batch = KiteBatch(num_envs, **episode_length_kwargs(kwargs, max_episode_steps))
@@ -148,3 +143,11 @@ class TidalKiteVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _autoreset_mode(value) -> AutoresetMode:
+    """An AutoresetMode from itself, its value ("NextStep") or its name in any case ("next_step")."""
+    for mode in AutoresetMode:
+        if value is mode or value == mode.value or str(value).upper() == mode.name:
+            return mode
+    raise ValueError(f"autoreset_mode: {value!r} is not one of {[m.name.lower() for m in AutoresetMode]}")
