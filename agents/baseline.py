@@ -37,8 +37,8 @@ import numpy as np
 
 from agents.base import Agent
 from kite_env._config import check_number, configs_dir, load_toml, merge_config
-from kite_env.batch import default_config as env_default_config
 from kite_env.batch import FREE_CONFIG_KEYS, depth_limits, reference_path
+from kite_env.batch import default_config as env_default_config
 from kite_env.design import KiteDesign, load_design
 from kite_env.path import FigureEight, closest_point_t, great_circle_t, lemniscate_t
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,55 @@ import numpy as np
 from agents.base import Agent
 
 ALGORITHMS = ("ppo", "sac", "td3")
+MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
 META_FILE = "policy.json"
+_CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps")
+
+
+def model_path(path) -> Path:
+    """A model file, or the ``model.zip`` of a folder."""
+    path = Path(path)
+    return path / MODEL_FILE if path.is_dir() else path
+
+
+def statistics_path(model) -> Path:
+    """Where the VecNormalize statistics saved at the same moment as a model are: ``vecnormalize.pkl``
+    beside ``model.zip`` (a run's final model, ``best/``); ``rl_model_vecnormalize_N_steps.pkl``
+    beside SB3's checkpoint ``rl_model_N_steps.zip``; RL Zoo's ``ENV_ID/vecnormalize.pkl`` beside its
+    final model ``ENV_ID.zip``."""
+    model = model_path(model)
+    m = _CHECKPOINT.fullmatch(model.stem)
+    if m:
+        return model.parent / f"{m['prefix']}_vecnormalize_{m['steps']}_steps.pkl"
+    zoo = model.parent / model.stem / NORMALIZE_FILE
+    return zoo if zoo.exists() else model.parent / NORMALIZE_FILE
+
+
+def run_metadata(model) -> dict:
+    """The ``policy.json`` of a model: beside it, or in its run's folder (for a checkpoint)."""
+    model = model_path(model)
+    for folder in (model.parent, model.parent.parent):
+        if (folder / META_FILE).exists():
+            return json.loads((folder / META_FILE).read_text())
+    return {}
+
+
+def trained_with_normalisation(meta: dict) -> bool:
+    normalize = (meta.get("hyperparams") or {}).get("normalize")
+    return bool(normalize) and (not isinstance(normalize, dict) or normalize.get("norm_obs", True))
+
+
+def load_statistics(model, required: bool):
+    """The VecNormalize saved with a model, or None; a ``ValueError`` if ``required`` and missing."""
+    path = statistics_path(model)
+    if not path.exists():
+        if required:
+            raise ValueError(f"policy: {model_path(model)} was trained with observation normalisation, but its "
+                             f"statistics of the same moment, {path}, are missing")
+        return None
+    with open(path, "rb") as f:
+        return pickle.load(f)
 
 
 class SB3Policy(Agent):
@@ -42,17 +90,17 @@ class SB3Policy(Agent):
 
 
 def load_policy(path, device: str = "cpu") -> Agent:
-    """Load ``model.zip`` with ``vecnormalize.pkl`` and ``policy.json`` (algorithm, env config) beside it;
-    a residual policy comes back as an :class:`agents.residual.ResidualPolicy` over the baseline."""
+    """Load a model (``model.zip``, a folder holding one, or a checkpoint) with the VecNormalize
+    statistics saved at the same moment (:func:`statistics_path`) and its run's ``policy.json``
+    (algorithm, env config); a ``ValueError`` if the run normalised observations and the statistics
+    are missing. A residual policy comes back as an :class:`agents.residual.ResidualPolicy` over the
+    baseline."""
     import stable_baselines3 as sb3
 
-    path = Path(path)
-    if path.is_dir():
-        path = path / "model.zip"
+    path = model_path(path)
     if not path.exists():
         raise ValueError(f"policy: {path} does not exist")
-    meta_path = path.parent / META_FILE
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    meta = run_metadata(path)
     algo = meta.get("algo")
     classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     if algo is None:                      # no sidecar: try each algorithm
@@ -70,13 +118,9 @@ def load_policy(path, device: str = "cpu") -> Agent:
             raise ValueError(f"policy.json algo: {algo!r} is not one of {list(ALGORITHMS)}")
         model = classes[algo].load(path, device=device)
     meta = {**meta, "algo": algo}
-    norm_path = path.parent / NORMALIZE_FILE
-    if norm_path.exists():
-        with open(norm_path, "rb") as f:
-            vn = pickle.load(f)
-        policy = SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, meta)
-    else:
-        policy = SB3Policy(model, meta=meta)
+    vn = load_statistics(path, required=trained_with_normalisation(meta))
+    policy = SB3Policy(model, meta=meta) if vn is None else \
+        SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, meta)
     if meta.get("residual"):                 # a correction to the baseline (agents.residual)
         from agents.residual import ResidualPolicy
 

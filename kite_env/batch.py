@@ -29,7 +29,7 @@ def default_config() -> dict[str, Any]:
     return {
         "design": "deep_green",            # name or path of a design, or a KiteDesign
         "design_overrides": {},            # KiteDesign fields to replace, e.g. {"tether": {"length_m": 100.0}}
-        "task": "power",                   # "power" (electrical power; needs a turbine) or "track" (the reference eight)
+        "task": "power",                   # "power" (electric power; needs a turbine) or "track" (the reference eight)
         "control_period_s": 0.1,           # s, one env step
         "episode_length_s": 300.0,         # s, truncation (the one episode length; max_episode_steps = this / period)
         "flow": {

@@ -117,10 +117,11 @@ class TidalKiteEnv(gym.Env):
     | `depth_margin` | `-w_depth * (s_surface^2 + s_seabed^2)`, `s = max(0, 1 - (margin to the limit) / zone)` |
     | `over_tension` | `-w_tension * max(0, (T / T_break - f) / (1 - f))^2` |
     | `rudder_rate` | `-w_rate * ((delta - delta_before) / (max rate * control period))^2` |
-    | `envelope` | `-w_envelope` while the hydrodynamic inputs are outside the coefficient table (the model is extrapolated there, so power earned there is not to be trusted), else 0 |
+    | `envelope` | `-w_envelope` while the hydrodynamic inputs are outside the coefficient table, else 0 |
     | `termination` | `-w_terminal` on the step that terminates, else 0 |
 
-    The terms sum to the reward. Weights and the scale in `config["reward"]`.
+    The terms sum to the reward. The model is extrapolated outside the table, so power earned there
+    is not to be trusted, hence its penalty. Weights and the scale in `config["reward"]`.
 
     ## Starting State
 
@@ -170,9 +171,12 @@ class TidalKiteEnv(gym.Env):
     | `flow_direction_deg` | direction the mean flow flows towards, 0 = north | deg |
     | `tether_twist_turns` | net turning of the course since the reset | turns |
     | `hydro_envelope_exceeded` | the response surface's inputs were clamped to its table (bool) | - |
-    | `reward_power`, `reward_track`, `reward_depth_margin`, `reward_over_tension`, `reward_rudder_rate`, `reward_envelope`, `reward_termination` | the reward's terms (0 at a reset) | - |
+    | `reward_power`, `reward_track` | the reward's gain terms (0 at a reset) | - |
+    | `reward_depth_margin`, `reward_over_tension`, `reward_rudder_rate` | penalty terms (0 at a reset) | - |
+    | `reward_envelope`, `reward_termination` | penalty terms (0 at a reset) | - |
     | `power_reference_w` | `P_ref` of the power reward | W |
-    | `termination_reason` | `""`, `"seabed"`, `"surface"`, `"tether_break"`, `"non_finite"`, `"stall"`, `"tether_twist"` (str) | - |
+    | `termination_reason` | `""` or the end: `"seabed"`, `"surface"`, `"tether_break"`, `"non_finite"`, | - |
+    | | `"stall"`, `"tether_twist"` (str) | |
     | `truncation_reason` | `"time_limit"` on truncation, else `""` (str) | - |
 
     ## Arguments

@@ -160,3 +160,129 @@ def test_constant_rudder_loses_to_the_baseline():
     const = run_episode(ConstantRudder(0.5), sc)
     assert const["cycles"] == 0
     assert base["mean_power_w"] > const["mean_power_w"] or const["terminated"]
+
+
+# --- the baseline's course PID as a unit -------------------------------------------------------------
+
+def pid_memory():
+    from agents.baseline import M_ERR
+
+    m = np.zeros(FigureEightController.memory_size)
+    m[M_ERR] = math.nan                       # no previous error: no derivative on the first step
+    return m
+
+
+def test_baseline_pid_is_proportional_integral_and_derivative():
+    """omega_k = kp e_k + ki I_(k-1) + kd (e_k - e_(k-1)) / dt, I_k = I_(k-1) + e_k dt (unsaturated)."""
+    kp, ki, kd, dt = 1.5, 0.4, 0.2, 0.1
+    ctl = FigureEightController("deep_green", {"kp": kp, "ki": ki, "kd": kd})
+    ctl._omega_max = 100.0
+    m = pid_memory()
+    errors = [0.1, 0.25, 0.2, -0.05, -0.3]
+    integral, previous = 0.0, None
+    for e in errors:
+        want = kp * e + ki * integral + (kd * (e - previous) / dt if previous is not None else 0.0)
+        assert ctl._pid(m, e, dt) == pytest.approx(want, rel=1e-12)
+        integral += e * dt
+        previous = e
+    # the derivative term is in the error's direction of change: a rising error adds turn rate
+    m = pid_memory()
+    ctl._pid(m, 0.0, dt)
+    rising = ctl._pid(m, 0.1, dt)
+    assert rising == pytest.approx(kp * 0.1 + kd * 0.1 / dt) and rising > kp * 0.1
+
+
+def test_baseline_pid_stops_integrating_while_saturated_towards_the_error():
+    from agents.baseline import M_INT
+
+    ctl = FigureEightController("deep_green", {"kp": 1.5, "ki": 0.4, "kd": 0.0})
+    ctl._omega_max = 0.05                     # kp e alone saturates
+    m = pid_memory()
+    for _ in range(20):
+        ctl._pid(m, 0.5, 0.1)
+    assert m[M_INT] == 0.0                    # saturated the same way as the error: no wind-up
+    m[M_INT] = -2.0                           # wound the other way: omega and error disagree
+    ctl._pid(m, 0.01, 0.1)
+    assert m[M_INT] == pytest.approx(-2.0 + 0.001)   # integrates, which unwinds it
+    ctl._omega_max = 100.0
+    m = pid_memory()
+    for _ in range(20):
+        ctl._pid(m, 0.5, 0.1)
+    assert m[M_INT] == pytest.approx(20 * 0.05)      # unsaturated: integrates
+
+
+# --- the harness's metrics on a hand-made record ----------------------------------------------------
+
+def test_metrics_average_over_the_time_flown_with_the_cube_mean_flow_and_an_rms_path_error():
+    """Varying power and flow, known distances off the path; sample 0 (the reset) is far off in
+    every series and must not count in the averages."""
+    design = load_design("deep_green")
+    path = FigureEight(0.0, 25.0, 60.0, 24.0)
+    pts = path.points(3600)
+    top = pts[np.argmax(pts[:, 1])]           # top of a lobe: the meridian is the path's normal there
+    offsets = np.radians(np.array([0.5, 1.0, 2.0, 3.0] * 25))
+    n = len(offsets)
+    power = np.linspace(1.0e5, 3.0e5, n)
+    flow = np.where(np.arange(n) % 2 == 0, 1.0, 2.0)
+    rec = {
+        "t_s": 0.1 * np.arange(n + 1),
+        "azimuth": np.r_[top[0], np.full(n, top[0])],
+        "elevation": np.r_[top[1] + math.radians(20.0), top[1] + offsets],
+        "course": np.zeros(n + 1),
+        "power_w": np.r_[5.0e6, power],
+        "tension_n": np.r_[1.0e5, np.full(n, 2.0e5)],
+        "rudder_rad": np.zeros(n + 1),
+        "depth_m": np.full(n + 1, 50.0),
+        "flow_speed_m_s": np.r_[9.0, flow],
+        "reward": np.zeros(n + 1),
+        "envelope": np.r_[1.0, (np.arange(n) % 4 == 0).astype(float)],
+    }
+    m = episode_metrics(rec, design, path, 0.1, 100.0, False, True, "")
+    assert m["mean_power_w"] == pytest.approx(2.0e5)
+    assert m["energy_kwh"] == pytest.approx(np.sum(power) * 0.1 / 3.6e6)
+    v_cube = ((1.0 + 8.0) / 2.0) ** (1.0 / 3.0)                 # not the mean, 1.5
+    assert m["flow_speed_m_s"] == pytest.approx(v_cube)
+    glide = glide_figures(design)
+    want_loyd = 2.0 / 27.0 * design.water_density_kg_m3 * design.reference_area_m2 * v_cube**3 * glide["loyd_factor"]
+    assert m["loyd_power_w"] == pytest.approx(want_loyd, rel=1e-9)
+    assert m["loyd_efficiency"] == pytest.approx(2.0e5 / want_loyd, rel=1e-9)
+    rms = math.sqrt(np.mean(np.degrees(offsets) ** 2))          # 1.90 deg; the mean would be 1.625
+    assert m["path_error_rms_deg"] == pytest.approx(rms, abs=0.03)
+    assert m["envelope_exceeded_fraction"] == pytest.approx(0.25)
+    assert m["peak_tension_n"] == 2.0e5 and m["duration_s"] == pytest.approx(0.1 * n)
+
+
+# --- the commands report the harness's metrics --------------------------------------------------------
+
+def test_simulate_reports_the_harness_metrics_and_nothing_of_its_own(tmp_path):
+    import json
+
+    from agents.commands import simulate
+
+    assert simulate.main(["--duration", "20", "--out", str(tmp_path / "env")]) == 0
+    written = json.loads((tmp_path / "env" / "metrics.json").read_text())
+    scenario = {"name": "deep_green_baseline", "design": "deep_green", "depth": 50.0, "duration_s": 20.0, "seed": 3,
+                "flow": {"speed": 1.6, "direction_deg": 200.0, "turbulence_intensity": 0.08, "water_depth_m": 100.0}}
+    harness = run_episode(make_agent("baseline", design="deep_green"), scenario)
+    assert set(written) == set(harness) | {"events"}
+    for key, value in harness.items():
+        assert written[key] == value, key
+    assert simulate.main(["--rudder-deg", "10", "--duration", "20", "--out", str(tmp_path / "plant")]) == 0
+    plant = json.loads((tmp_path / "plant" / "metrics.json").read_text())
+    assert set(plant) == set(harness) | {"events"}
+    traj = np.load(tmp_path / "plant" / "trajectory.npz")
+    power = traj["aux"][1:, 7]                               # A_POWER after each step: the time flown
+    assert plant["mean_power_w"] == pytest.approx(float(power.mean()), rel=1e-12)
+
+
+def test_benchmark_writes_into_out_and_compare_beside_it(tmp_path):
+    from agents.commands import benchmark
+
+    suite = tmp_path / "tiny.toml"
+    suite.write_text('[defaults]\nduration_s = 10.0\n\n[[scenarios]]\nname = "dg"\ndesign = "deep_green"\n'
+                     'flow = { speed = 1.6 }\ndepth = 50.0\n')
+    assert benchmark.main(["--agent", "constant", "--suite", str(suite), "--out", str(tmp_path / "one")]) == 0
+    assert (tmp_path / "one" / "results.json").exists() and not any(p.is_dir() for p in (tmp_path / "one").iterdir())
+    assert benchmark.main(["--compare", "baseline", "constant", "--suite", str(suite), "--out",
+                           str(tmp_path / "two")]) == 0
+    assert {p.name for p in (tmp_path / "two").iterdir()} == {"baseline_tiny", "constant_tiny", "comparison.md"}

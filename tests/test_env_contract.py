@@ -72,6 +72,8 @@ def test_a_vector_env_copy_continues_as_the_original(how, mode):
     for (o1, r1, t1, tr1, i1), (o2, r2, t2, tr2, i2) in zip(ours, theirs, strict=True):
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(t1, t2)
+        np.testing.assert_array_equal(tr1, tr2)
         for k in ("t_s", "power_w", "termination_reason", "truncation_reason"):
             np.testing.assert_array_equal(i1[k], i2[k])
 

@@ -1,6 +1,8 @@
 """Training glue: the SB3 VecEnv adapter's contract, tiny training runs, save/load, evaluation."""
 
 import json
+import pickle
+import subprocess
 import sys
 from pathlib import Path
 
@@ -12,12 +14,12 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize  # noqa: E402
 
 from agents import load_policy  # noqa: E402
+from agents.commands import evaluate, train  # noqa: E402
 from agents.sb3_vec import KiteVecEnv  # noqa: E402
 from kite_env import TidalKiteEnv  # noqa: E402
 from kite_env.benchmark import load_suite, run_episode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
 
 
 def test_adapter_follows_the_sb3_vecenv_contract():
@@ -71,8 +73,9 @@ def test_suite_env_replays_the_benchmark_scenarios():
 
 
 TINY = {
-    "ppo": ["n_steps=64", "batch_size=64", "n_epochs=2",
-            "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=40,epochs=1,batch_size=64}"],
+    # the warm start's steps are for n_timesteps: a run of half of it does half of them
+    "ppo": ["n_steps=64", "batch_size=64", "n_epochs=2", "n_timesteps=4096",
+            "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=60,epochs=1,batch_size=64}"],
     "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
     "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
 }
@@ -80,8 +83,6 @@ TINY = {
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
-    import train
-
     out = tmp_path / algo
     steps = 2048 if algo == "ppo" else 1200
     argv = ["--algo", algo, "--config", str(ROOT / "configs" / "train" / f"{algo}.toml"), "--total-timesteps",
@@ -96,8 +97,10 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     assert meta["algo"] == algo and meta["timesteps"] >= steps
     best = json.loads((out / "best" / "policy.json").read_text())
     assert 0 < best["selected_at_timesteps"] <= meta["timesteps"]
-    if algo == "ppo":                                          # the DAgger warm start ran
-        assert meta["behaviour_cloning"]["rounds"] == 1 and meta["behaviour_cloning"]["samples"] == 2 * 40 * 3
+    if algo == "ppo":                                          # the DAgger warm start ran, scaled to the run
+        bc = meta["behaviour_cloning"]
+        assert (bc["teacher_steps"], bc["round_steps"]) == (20, 30)
+        assert bc["rounds"] == 1 and bc["samples"] == (20 + 30) * 3
     policy = load_policy(out)
     env = TidalKiteEnv()
     obs, _ = env.reset(seed=0)
@@ -108,8 +111,6 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
 
 
 def test_tiny_residual_run_loads_as_a_correction_over_each_designs_baseline(tmp_path):
-    import train
-
     from agents.residual import ResidualPolicy
 
     out = tmp_path / "residual"
@@ -129,8 +130,6 @@ def test_tiny_residual_run_loads_as_a_correction_over_each_designs_baseline(tmp_
 
 
 def test_save_load_round_trip_with_vecnormalize(tmp_path):
-    import train
-
     out = tmp_path / "ppo"
     assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--total-timesteps", "1024",
                        "--out", str(out), "--no-progress", "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
@@ -152,9 +151,6 @@ def test_save_load_round_trip_with_vecnormalize(tmp_path):
 
 
 def test_evaluate_script_on_the_quick_suite(tmp_path):
-    import evaluate
-    import train
-
     run = tmp_path / "run"
     assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--total-timesteps", "1024",
                        "--out", str(run), "--no-progress", "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
@@ -166,8 +162,6 @@ def test_evaluate_script_on_the_quick_suite(tmp_path):
 
 
 def test_shipped_policy_loads_and_flies_with_its_statistics(tmp_path):
-    import evaluate
-
     shipped = ROOT / "agents" / "pretrained" / "ppo_power"
     policy = load_policy(shipped)
     meta = policy.meta
@@ -178,3 +172,120 @@ def test_shipped_policy_loads_and_flies_with_its_statistics(tmp_path):
                                   "depth": 50.0, "duration_s": 60.0, "seed": 2})
     assert not result["terminated"] and result["mean_power_w"] > 0.1 * result["loyd_power_w"]
     assert evaluate.learning_curve(shipped, tmp_path) == tmp_path / "learning_curve.png"
+
+
+def tiny_run(tmp_path, name, *extra, config="ppo.toml", steps=2048):
+    out = tmp_path / name
+    argv = ["--algo", "ppo", "--config", str(ROOT / "configs" / "train" / config), "--total-timesteps", str(steps),
+            "--seed", "3", "--out", str(out), "--no-progress", "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
+            "eval={suite='quick',freq_steps=256}", "checkpoint_freq_steps=512", *extra]
+    assert train.main(argv) == 0
+    return out
+
+
+def stats_count(path) -> float:
+    with open(path, "rb") as f:
+        return float(pickle.load(f).obs_rms.count)
+
+
+def test_every_saved_model_has_the_statistics_of_its_moment(tmp_path):
+    """Checkpoints, the best model and the final one, each with the VecNormalize statistics saved
+    with it (their observation count is the steps taken then); a model without its statistics is
+    refused by name, by load_policy, evaluate and --resume."""
+    from agents.sb3 import statistics_path
+
+    run = tiny_run(tmp_path, "run", "--no-warm-start")
+    n_envs = 2
+    checkpoints = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert len(checkpoints) >= 3
+    for ckpt in checkpoints:
+        steps = int(ckpt.stem.split("_")[2])
+        stats = statistics_path(ckpt)
+        assert stats.name == f"rl_model_vecnormalize_{steps}_steps.pkl" and stats.exists()
+        assert stats_count(stats) == pytest.approx(steps + n_envs, abs=1.0)   # + the first reset's
+        policy = load_policy(ckpt)
+        with open(stats, "rb") as f:
+            np.testing.assert_array_equal(policy.obs_mean, pickle.load(f).obs_rms.mean)
+    best = json.loads((run / "best" / "policy.json").read_text())
+    assert stats_count(run / "best" / "vecnormalize.pkl") == pytest.approx(best["selected_at_timesteps"] + n_envs,
+                                                                           abs=1.0)
+    final = json.loads((run / "policy.json").read_text())
+    assert stats_count(run / "vecnormalize.pkl") == pytest.approx(final["timesteps"] + n_envs, abs=1.0)
+    assert final["warm_start"] is False and final["behaviour_cloning"] is None
+    # resume from a checkpoint: its own statistics continue
+    resumed = tmp_path / "resumed"
+    assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--total-timesteps",
+                       "512", "--out", str(resumed), "--no-progress", "--resume", str(checkpoints[0]),
+                       "--hyperparams", *TINY["ppo"], "designs={deep_green=2}",
+                       "eval={suite='quick',freq_steps=100000}"]) == 0
+    assert json.loads((resumed / "policy.json").read_text())["resumed_from"] == str(checkpoints[0])
+    statistics_path(checkpoints[0]).unlink()
+    with pytest.raises(ValueError, match="trained with observation normalisation, but its statistics of the same "
+                                         "moment, .*rl_model_vecnormalize_"):
+        load_policy(checkpoints[0])
+    with pytest.raises(SystemExit, match="--resume: no VecNormalize statistics saved with"):
+        train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo.toml"), "--out",
+                    str(tmp_path / "again"), "--no-progress", "--resume", str(checkpoints[0])])
+    with pytest.raises(SystemExit, match="statistics of the same moment"):
+        evaluate.main([str(checkpoints[0]), "--out", str(tmp_path / "eval")])
+
+
+def test_make_agent_loads_a_saved_policy_by_its_path(tmp_path):
+    from agents import make_agent
+    from agents.sb3 import SB3Policy
+
+    run = tiny_run(tmp_path, "run", "--no-warm-start", steps=512)
+    assert isinstance(make_agent(str(run)), SB3Policy)
+    assert isinstance(make_agent(str(run / "best" / "model.zip")), SB3Policy)
+    with pytest.raises(ValueError, match="agent: 'runs/none' is not one of .* nor an existing saved policy"):
+        make_agent("runs/none")
+
+
+def test_console_command_and_scripts_are_thin_callers():
+    for cmd in (["kite-env", "--help"], ["kite-env", "train", "--help"],
+                [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--help"]):
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+    assert "--no-warm-start" in subprocess.run(["kite-env", "train", "--help"], capture_output=True,
+                                               text=True).stdout
+    bad = subprocess.run(["kite-env", "fly"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "unknown command 'fly'" in bad.stderr
+
+
+def test_rl_zoo_yaml_is_generated_from_the_training_configs():
+    from agents.commands import zoo_config
+
+    assert zoo_config.main(["--check"]) == 0, "configs/zoo/ differs from configs/train/: run kite-env zoo-config"
+    yaml = pytest.importorskip("yaml")
+    for algo, source in zoo_config.SOURCES.items():
+        zoo = yaml.safe_load((ROOT / "configs" / "zoo" / f"{algo}.yml").read_text())["TidalKite-v0"]
+        toml = train.load_config(ROOT / "configs" / "train" / f"{source}.toml")
+        for key, value in toml.items():
+            if key in ("designs", "env_kwargs", "normalize", "policy_kwargs", "eval", "checkpoint_freq_steps"):
+                continue
+            assert zoo[key] == value and type(zoo[key]) is type(value), (algo, key)
+        assert zoo["n_envs"] == sum(toml["designs"].values())
+
+
+def test_rl_zoo_trains_and_replays_tidal_kite(tmp_path):
+    """RL Zoo as its users run it (the README's commands), a couple of thousand steps; its model
+    then flies in the harness with its statistics."""
+    pytest.importorskip("rl_zoo3")
+    logs = tmp_path / "logs"
+    common = ["--algo", "ppo", "--env", "TidalKite-v0", "--gym-packages", "kite_env", "-f", str(logs),
+              "--num-threads", "1"]
+    done = subprocess.run([sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file",
+                           str(ROOT / "configs" / "zoo" / "ppo.yml"), "-n", "2048", "--eval-freq", "-1",
+                           "--seed", "0", "--hyperparams", "n_envs:2", "n_steps:512", "batch_size:256"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    model = logs / "ppo" / "TidalKite-v0_1" / "TidalKite-v0.zip"
+    assert model.exists() and (model.parent / "TidalKite-v0" / "vecnormalize.pkl").exists()
+    done = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "--exp-id", "1", "--no-render",
+                           "-n", "300"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "Episode Reward" in done.stdout or "Mean reward" in done.stdout
+    policy = load_policy(model)                                # RL Zoo's layout: its statistics found
+    assert policy.obs_mean is not None and policy.obs_mean.shape == (18,)
+    result = run_episode(policy, {"design": "deep_green", "flow": {"speed": 1.6}, "depth": 50.0, "duration_s": 10.0})
+    assert np.isfinite(result["mean_power_w"])

@@ -1,0 +1,39 @@
+"""``kite-env COMMAND [ARGS]``: the project's command-line tools in one console command.
+
+    kite-env simulate [--design ... --speed ... --rudder-deg ...]    one flight, thesis-style plots
+    kite-env benchmark --agent baseline|constant|random|MODEL --suite quick|full [--compare A B ...]
+    kite-env train --algo ppo|sac|td3 --config configs/train/ALGO.toml [--total-timesteps N] ...
+    kite-env evaluate MODEL [--suite full]                            a policy against the baseline
+    kite-env zoo-config [--check]                                     RL Zoo's YAML from configs/train/
+
+``kite-env COMMAND --help`` describes each. train and evaluate need the ``[rl]`` extra.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS = {
+    "simulate": "agents.commands.simulate",
+    "benchmark": "agents.commands.benchmark",
+    "train": "agents.commands.train",
+    "evaluate": "agents.commands.evaluate",
+    "zoo-config": "agents.commands.zoo_config",
+}
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"kite-env: unknown command {command!r}; one of {list(COMMANDS)}", file=sys.stderr)
+        return 2
+    return importlib.import_module(COMMANDS[command]).main(rest)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,255 @@
+"""Train a rudder policy on TidalKite-v0 with Stable-Baselines3.
+
+    kite-env train --algo ppo --config configs/train/ppo.toml [--total-timesteps N] [--seed S]
+                   [--resume RUN/model.zip | RUN/checkpoints/rl_model_N_steps.zip] [--no-warm-start]
+                   [--threads 1] [--hyperparams n_steps=64 ...]
+
+Hyperparameters are RL-Zoo style, keyed by the env id (TOML, like every config here; the RL Zoo
+YAML files in ``configs/zoo/`` are generated from these by ``kite-env zoo-config``). The training
+VecEnv is the SB3 adapter over native vector envs (``agents.sb3_vec.KiteVecEnv``, kites of each
+design in ``designs``), wrapped in ``VecMonitor`` and ``VecNormalize``. Every saved model has the
+statistics of the same moment beside it (``agents.sb3.statistics_path``): the final
+``model.zip`` and ``vecnormalize.pkl``; the best evaluation on a fixed benchmark suite (the same
+scenarios as ``kite-env benchmark``) in ``best/``; SB3's checkpoints in ``checkpoints/``. The run's
+``policy.json`` is written at the start and completed at the end. TensorBoard logs, a progress
+bar, one torch and one numba thread unless ``--threads`` says otherwise. Runs go under ``runs/``
+(ignored by git) unless ``--out``.
+
+Warm starts (skipped by ``--no-warm-start``, and on ``--resume``): with a ``behaviour_cloning``
+table PPO starts from the baseline's behaviour by DAgger (``agents.imitation``): the baseline flies
+the training kites for ``teacher_steps`` vector steps, its observations set the normaliser and the
+policy's action mean is fitted to its actions, then ``rounds`` of ``round_steps`` with the policy
+flying and the baseline labelling. Those step counts are for the config's ``n_timesteps`` and
+scale with ``--total-timesteps``. With ``critic_warmup_fraction`` PPO trains the critic first (clip
+0.005 for that fraction of the run). With a ``residual`` table the policy learns a correction to
+the baseline instead (``agents.residual``: the rudder command is the baseline's plus ``scale`` times
+the policy's, and the policy sees the baseline's command). The reported wall-clock time includes
+the warm start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+from agents.commands import set_threads
+
+ENV_ID = "TidalKite-v0"
+META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps",
+             "behaviour_cloning", "residual", "critic_warmup_fraction")
+BEST_DIR = "best"
+CHECKPOINT_DIR = "checkpoints"
+
+
+def parse_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"--hyperparams: expected key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        try:
+            out[key] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = value
+    return out
+
+
+def load_config(path: Path, overrides: dict | None = None) -> dict:
+    """The ``["TidalKite-v0"]`` table of a training config, with overrides."""
+    with open(path, "rb") as f:
+        all_cfg = tomllib.load(f)
+    if ENV_ID not in all_cfg:
+        raise SystemExit(f"{path}: no [\"{ENV_ID}\"] table (hyperparameters are keyed by the env id)")
+    return {**all_cfg[ENV_ID], **(overrides or {})}
+
+
+def warm_start_steps(bc: dict, total: int, n_timesteps: float) -> tuple[int, int]:
+    """DAgger's teacher and per-round vector steps for a run of ``total`` timesteps: the config's
+    counts are for its ``n_timesteps``."""
+    scale = total / float(n_timesteps)
+    teacher = max(1, round(int(bc["teacher_steps"]) * scale))
+    per_round = max(1, round(int(bc.get("round_steps", bc["teacher_steps"])) * scale))
+    return teacher, per_round
+
+
+class _warm_clip:                              # noqa: N801 - a schedule, called like a function
+    """PPO clip range: 0.005 for the first ``fraction`` of the run, then ``clip`` (picklable)."""
+
+    def __init__(self, clip: float, fraction: float):
+        self.clip, self.fraction = clip, fraction
+
+    def __call__(self, progress_remaining: float) -> float:
+        return 0.005 if progress_remaining > 1.0 - self.fraction else self.clip
+
+
+def policy_kwargs(raw: dict) -> dict:
+    import torch
+
+    kw = dict(raw)
+    if "activation_fn" in kw:
+        kw["activation_fn"] = getattr(torch.nn, kw["activation_fn"])
+    return kw
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="kite-env train", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--algo", required=True, choices=("ppo", "sac", "td3"))
+    ap.add_argument("--config", type=Path, required=True)
+    ap.add_argument("--total-timesteps", type=float, default=None)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--resume", type=Path, default=None,
+                    help="a saved model to continue (a run's model.zip, best/model.zip or a checkpoint)")
+    ap.add_argument("--no-warm-start", action="store_true",
+                    help="skip the config's behaviour cloning and critic warm-up")
+    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--hyperparams", nargs="*", default=[], help="key=value overrides (TOML values)")
+    ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/<algo>_s<seed>_<time>)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+
+    set_threads(args.threads)
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.sb3 import META_FILE, MODEL_FILE, NORMALIZE_FILE, statistics_path
+    from agents.sb3_vec import KiteVecEnv
+    from kite_env.benchmark import load_suite
+
+    cfg = load_config(args.config, parse_overrides(args.hyperparams))
+    hyper = {k: v for k, v in cfg.items() if k not in META_KEYS}
+    if "policy_kwargs" in hyper:
+        hyper["policy_kwargs"] = policy_kwargs(hyper["policy_kwargs"])
+    total = int(args.total_timesteps if args.total_timesteps is not None else cfg["n_timesteps"])
+    designs = cfg.get("designs", {"deep_green": 16})
+    env_kwargs = cfg.get("env_kwargs", {})
+    run = args.out or Path("runs") / f"{args.algo}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+    run.mkdir(parents=True, exist_ok=True)
+    warm_start = not (args.no_warm_start or args.resume)
+
+    residual = cfg.get("residual")
+    if residual is not None and cfg.get("behaviour_cloning"):
+        raise SystemExit("residual and behaviour_cloning: choose one warm start")
+
+    def with_residual(v):
+        from agents.residual import ResidualVecEnv
+
+        return v if residual is None else ResidualVecEnv(v, float(residual["scale"]), env_kwargs)
+
+    venv = KiteVecEnv.make(designs, **env_kwargs)
+    venv.seed(args.seed)
+    venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")))
+    if args.resume:
+        stats = statistics_path(args.resume)
+        if not stats.exists():
+            raise SystemExit(f"--resume: no VecNormalize statistics saved with {args.resume} (expected {stats})")
+        venv = VecNormalize.load(str(stats), venv)
+        venv.training = True
+    else:
+        venv = VecNormalize(venv, **cfg.get("normalize", {}))
+    algo = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[args.algo]
+    if args.resume:
+        model = algo.load(str(args.resume), env=venv, tensorboard_log=str(run / "tb"), device="cpu")
+    else:
+        model = algo(cfg.get("policy", "MlpPolicy"), venv, seed=args.seed, tensorboard_log=str(run / "tb"),
+                     device="cpu", verbose=0, **hyper)
+
+    meta = {"algo": args.algo, "env_id": ENV_ID, "designs": designs, "env_kwargs": env_kwargs,
+            "config": str(args.config), "hyperparams": {k: v for k, v in cfg.items() if k != "policy_kwargs"},
+            "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": None,
+            "warm_start": warm_start, "behaviour_cloning": None, "residual": residual, "threads": args.threads,
+            "resumed_from": str(args.resume) if args.resume else None,
+            "command": " ".join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
+    (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
+
+    bc = cfg.get("behaviour_cloning")
+    t_warm = time.perf_counter()
+    if bc and warm_start:
+        if args.algo != "ppo":
+            raise SystemExit("behaviour_cloning: a warm start of PPO's actor-critic policy only")
+        from agents.imitation import dagger
+
+        teacher_steps, round_steps = warm_start_steps(bc, total, cfg["n_timesteps"])
+        meta["behaviour_cloning"] = dagger(venv, model.policy, teacher_steps, int(bc.get("rounds", 3)), round_steps,
+                                           int(bc.get("epochs", 10)), int(bc.get("batch_size", 4096)),
+                                           float(bc.get("lr", 1e-3)), args.seed, progress=not args.no_progress,
+                                           env_config=env_kwargs)
+        meta["behaviour_cloning"].update(teacher_steps=teacher_steps, round_steps=round_steps)
+        print(f"imitation: {meta['behaviour_cloning']['samples']} labelled samples, action MSE per round "
+              f"{meta['behaviour_cloning']['mse']}")
+        venv.reset()
+    warm = float(cfg.get("critic_warmup_fraction", 0.0))
+    if warm > 0.0 and warm_start:
+        if args.algo != "ppo":
+            raise SystemExit("critic_warmup_fraction: a PPO clip-range schedule only")
+        # the critic learns first: the warm-started policy barely moves (clip 0.005) for a while
+        model.clip_range = _warm_clip(float(cfg.get("clip_range", 0.2)), warm)
+    warm_s = time.perf_counter() - t_warm
+
+    n_envs = venv.num_envs
+    ev = cfg.get("eval", {})
+    suite = load_suite(ev.get("suite", "quick"))
+    eval_env = VecNormalize(with_residual(VecMonitor(KiteVecEnv.for_suite(suite, **env_kwargs))), training=False,
+                            norm_reward=False)
+    best = run / BEST_DIR
+
+    class SaveBest(BaseCallback):
+        """On a new best evaluation: the model, the training statistics of that moment and the
+        metadata, together in ``best/``."""
+
+        def _on_step(self) -> bool:
+            best.mkdir(exist_ok=True)
+            steps = int(self.parent.num_timesteps)
+            self.model.save(str(best / MODEL_FILE))
+            venv.save(str(best / NORMALIZE_FILE))
+            (best / META_FILE).write_text(json.dumps(
+                {**meta, "timesteps": steps, "selected": f"best evaluation on the suite {ev.get('suite', 'quick')}",
+                 "selected_at_timesteps": steps, "best_mean_reward": float(self.parent.best_mean_reward)},
+                indent=1) + "\n")
+            return True
+
+    class SuiteEval(EvalCallback):
+        """EvalCallback that also logs the suite's mean electrical power."""
+
+        def _log_success_callback(self, locals_, globals_):
+            super()._log_success_callback(locals_, globals_)
+            self._powers.append(locals_["info"]["power_w"])
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self._powers = []
+                result = super()._on_step()
+                self.logger.record("eval/mean_power_kw", float(sum(self._powers) / max(len(self._powers), 1)) / 1e3)
+                return result
+            return True
+
+    callbacks = [
+        CheckpointCallback(save_freq=max(1, int(cfg.get("checkpoint_freq_steps", 1e6)) // n_envs),
+                           save_path=str(run / CHECKPOINT_DIR), save_vecnormalize=True),
+        SuiteEval(eval_env, n_eval_episodes=len(suite), eval_freq=max(1, int(ev.get("freq_steps", 5e5)) // n_envs),
+                  best_model_save_path=None, log_path=str(run), deterministic=True, callback_on_new_best=SaveBest(),
+                  verbose=0),
+    ]
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
+                reset_num_timesteps=args.resume is None)
+    wall = time.perf_counter() - t0 + warm_s
+    model.save(str(run / MODEL_FILE))
+    venv.save(str(run / NORMALIZE_FILE))
+    meta.update(timesteps=int(model.num_timesteps), wall_clock_s=wall)
+    (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
+    if (best / META_FILE).exists():                # the best one's metadata gains the run's totals
+        best_meta = json.loads((best / META_FILE).read_text())
+        best_meta.update(wall_clock_s=wall, run_timesteps=int(model.num_timesteps))
+        (best / META_FILE).write_text(json.dumps(best_meta, indent=1) + "\n")
+    print(f"trained {model.num_timesteps} steps in {wall / 60:.1f} min; wrote {run}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
