@@ -121,7 +121,10 @@ class TidalKiteEnv(gym.Env):
     | `termination` | `-w_terminal` on the step that terminates, else 0 |
 
     The terms sum to the reward. The model is extrapolated outside the table, so power earned there
-    is not to be trusted, hence its penalty. Weights and the scale in `config["reward"]`.
+    is not to be trusted, hence its penalty. Weights and the scale in `config["reward"]`. Under the
+    "loyd" scale the gain per step is a Loyd efficiency (0.1-0.35 for the baseline), smaller than
+    under "rated", so the same penalty weights weigh more against it (raise `reward.power` to keep
+    the rated scale's balance).
 
     ## Starting State
 

@@ -242,13 +242,14 @@ def test_make_agent_loads_a_saved_policy_by_its_path(tmp_path):
 
 
 def test_console_command_and_scripts_are_thin_callers():
-    for cmd in (["kite-env", "--help"], ["kite-env", "train", "--help"],
+    kite_env_cmd = str(Path(sys.executable).parent / "kite-env")       # the console script of this install
+    for cmd in ([kite_env_cmd, "--help"], [kite_env_cmd, "train", "--help"],
                 [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--help"]):
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr
-    assert "--no-warm-start" in subprocess.run(["kite-env", "train", "--help"], capture_output=True,
+    assert "--no-warm-start" in subprocess.run([kite_env_cmd, "train", "--help"], capture_output=True,
                                                text=True).stdout
-    bad = subprocess.run(["kite-env", "fly"], capture_output=True, text=True)
+    bad = subprocess.run([kite_env_cmd, "fly"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown command 'fly'" in bad.stderr
 
 
