@@ -277,22 +277,22 @@ class KiteBatch:
             depth = water - height_fraction * self.radius_m
         return {"flow": flow, "depth": depth}
 
-    def power_reference_w(self, flow: TidalFlow, path: FigureEight) -> float:
+    def power_reference_w(self, path: FigureEight, row: np.ndarray, site: tuple) -> float:
         """The power that earns ``reward.power`` per step: the rated power, or (``reward.scale``
         "loyd") Loyd's limit at the mean flow speed at the centre of the kite's reference figure
         eight at the start (one number per episode, so the best policy of an episode is the same
-        under either scale)."""
+        under either scale; at least a thousandth of the rated power, for slack water). ``row`` and
+        ``site``: the kite's flow arrays."""
         if self._glide is None:
             return float(self.design.turbine.rated_power_w)
         height = self.radius_m * math.sin(path.params[1])
-        row, _, sv, st, sh = flow.arrays(0.0)
-        speed = float(mean_flow_t(0.0, -height, row, sv, st, sh)[6])
+        speed = float(mean_flow_t(0.0, -height, row, *site)[6])
         return max(float(loyd_power_w(self.design, speed, self._glide)), 1e-3 * self.design.turbine.rated_power_w)
 
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        row, knots, *_ = flow.arrays(self.episode_length_s + 2.0 * self.dt)
+        row, knots, *site = flow.arrays(self.episode_length_s + 2.0 * self.dt)
         if knots.shape[0] > self.knots.shape[1]:
             grown = np.zeros((self.n, knots.shape[0], 3))
             grown[:, : self.knots.shape[1]] = self.knots
@@ -309,7 +309,7 @@ class KiteBatch:
         self.truncs[i] = False
         self.rewards[i] = 0.0
         ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
-        ks[_envcore.KS_POWER_REF] = self.power_reference_w(flow, path)
+        ks[_envcore.KS_POWER_REF] = self.power_reference_w(path, row, site)
         self.flows[i] = flow
         self.paths[i] = path
         self.info_buf[i] = 0.0
