@@ -28,7 +28,8 @@ def statistics_path(model) -> Path:
     """Where the VecNormalize statistics saved at the same moment as a model are: ``vecnormalize.pkl``
     beside ``model.zip`` (a run's final model, ``best/``); ``rl_model_vecnormalize_N_steps.pkl``
     beside SB3's checkpoint ``rl_model_N_steps.zip``; RL Zoo's ``ENV_ID/vecnormalize.pkl`` beside its
-    final model ``ENV_ID.zip``."""
+    final model ``ENV_ID.zip`` (RL Zoo keeps no statistics of the moment of its ``best_model.zip`` or
+    of its checkpoints)."""
     model = model_path(model)
     m = _CHECKPOINT.fullmatch(model.stem)
     if m:
@@ -46,9 +47,14 @@ def run_metadata(model) -> dict:
     return {}
 
 
-def trained_with_normalisation(meta: dict) -> bool:
+def trained_with_normalisation(model, meta: dict) -> bool:
+    """From the run's ``policy.json``, or for an RL Zoo run (a folder with ``ENV_ID/config.yml``) from
+    the statistics RL Zoo saves only when it normalised."""
     normalize = (meta.get("hyperparams") or {}).get("normalize")
-    return bool(normalize) and (not isinstance(normalize, dict) or normalize.get("norm_obs", True))
+    if normalize:
+        return not isinstance(normalize, dict) or normalize.get("norm_obs", True)
+    folder = model_path(model).parent
+    return any((d / "config.yml").exists() and (d / NORMALIZE_FILE).exists() for d in folder.iterdir() if d.is_dir())
 
 
 def load_statistics(model, required: bool):
@@ -118,7 +124,7 @@ def load_policy(path, device: str = "cpu") -> Agent:
             raise ValueError(f"policy.json algo: {algo!r} is not one of {list(ALGORITHMS)}")
         model = classes[algo].load(path, device=device)
     meta = {**meta, "algo": algo}
-    vn = load_statistics(path, required=trained_with_normalisation(meta))
+    vn = load_statistics(path, required=trained_with_normalisation(path, meta))
     policy = SB3Policy(model, meta=meta) if vn is None else \
         SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, meta)
     if meta.get("residual"):                 # a correction to the baseline (agents.residual)

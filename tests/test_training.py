@@ -2,6 +2,7 @@
 
 import json
 import pickle
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -288,5 +289,8 @@ def test_rl_zoo_trains_and_replays_tidal_kite(tmp_path):
     assert "Episode Reward" in done.stdout or "Mean reward" in done.stdout
     policy = load_policy(model)                                # RL Zoo's layout: its statistics found
     assert policy.obs_mean is not None and policy.obs_mean.shape == (18,)
+    shutil.copy(model, model.parent / "best_model.zip")        # RL Zoo keeps no statistics of its best's moment
+    with pytest.raises(ValueError, match="best_model.zip was trained with observation normalisation"):
+        load_policy(model.parent / "best_model.zip")
     result = run_episode(policy, {"design": "deep_green", "flow": {"speed": 1.6}, "depth": 50.0, "duration_s": 10.0})
     assert np.isfinite(result["mean_power_w"])
