@@ -52,7 +52,7 @@ def merge_config(defaults: Mapping[str, Any], overrides: Mapping[str, Any] | Non
         if key not in merged:
             raise ValueError(f"{where}: unknown key {key!r}; allowed: {sorted(merged)}")
         if key in free_keys and isinstance(merged[key], dict) and isinstance(value, Mapping):
-            merged[key] = _merge_free(merged[key], value)
+            merged[key] = merge_free(merged[key], value)
         elif isinstance(merged[key], dict) and isinstance(value, Mapping):
             merged[key] = merge_config(merged[key], value, f"{where}.{key}")
         else:
@@ -60,11 +60,12 @@ def merge_config(defaults: Mapping[str, Any], overrides: Mapping[str, Any] | Non
     return merged
 
 
-def _merge_free(base: dict, overrides: Mapping) -> dict:
+def merge_free(base: dict, overrides: Mapping) -> dict:
+    """``overrides`` merged recursively over a deep copy of ``base``, any keys (their consumer checks them)."""
     out = copy.deepcopy(base)
     for key, value in overrides.items():
         if isinstance(out.get(key), dict) and isinstance(value, Mapping):
-            out[key] = _merge_free(out[key], value)
+            out[key] = merge_free(out[key], value)
         else:
             out[key] = copy.deepcopy(value)
     return out

@@ -35,16 +35,16 @@ from typing import Any
 
 import numpy as np
 
-from kite_env._config import load_toml, resolve_config
+from kite_env._config import merge_free, load_toml, resolve_config
 from kite_env.batch import FLOW_RANGES, has_turbine
-from kite_env.design import load_design
+from kite_env.design import load_design, scaled_overrides
 from kite_env.env import TidalKiteEnv
 from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
 from kite_env.trim import glide_figures, loyd_power_w
 
-SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env"}
+SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env", "design_scale"}
 SWING_RAD = math.radians(150.0)     # a turn of the course must exceed this to count as a lobe
 
 
@@ -136,10 +136,17 @@ def scenario_flow(sc: dict) -> dict[str, Any]:
 
 def scenario_env_kwargs(sc: dict) -> dict[str, Any]:
     """The env keywords of a scenario: its ``env`` table, the task ``track`` for a design without a
-    turbine (the power reward needs one), its duration as the episode length."""
+    turbine (the power reward needs one), its duration as the episode length, and its
+    ``design_scale`` (factors on the design's fields, :func:`kite_env.design.scaled_overrides`)
+    merged into the ``design_overrides``. The design given is the nominal one; the agent is made
+    for it (by its name), so a scaled kite is a model mismatch to the agent."""
     design = load_design(sc["design"])
+    env = copy.deepcopy(sc.get("env", {}))
+    if sc.get("design_scale"):
+        env["design_overrides"] = merge_free(env.get("design_overrides", {}),
+                                              scaled_overrides(design, sc["design_scale"]))
     return {"design": design, "task": "power" if has_turbine(design) else "track",
-            "episode_length_s": float(sc.get("duration_s", 300.0)), **sc.get("env", {})}
+            "episode_length_s": float(sc.get("duration_s", 300.0)), **env}
 
 
 def scenario_options(sc: dict) -> dict[str, Any]:

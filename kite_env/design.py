@@ -218,7 +218,15 @@ class KiteDesign:
         return self.tether.length_m + float(np.linalg.norm(self.tether.attachment_m))
 
     def replace(self, **overrides) -> KiteDesign:
-        """A copy with top-level fields replaced (sub-specs may be dicts of fields to change)."""
+        """A copy with top-level fields replaced (sub-specs may be dicts of fields to change).
+
+        Two fields carry what follows from them, unless the same overrides give that too: a new
+        ``rudder.area_m2`` scales the response surface's rudder increments by the area ratio
+        (:meth:`ResponseSurface.with_rudder_scale`; the table was analysed with the old rudder);
+        a new ``tether.length_m`` is the same cable, longer or shorter: its stiffness ``EA / L0``
+        scales by the length ratio and its damping by that ratio's square root (the same damping
+        ratio of the axial mode).
+        """
         fields = {f.name for f in dataclasses.fields(self)}
         changes = {}
         for key, value in overrides.items():
@@ -233,7 +241,50 @@ class KiteDesign:
                                      f"allowed: {sorted(sub_fields)}")
                 value = dataclasses.replace(current, **{k: _as_field(v) for k, v in value.items()})
             changes[key] = _as_field(value)
+        if "rudder" in changes and "hydro" not in changes:
+            old_area, new_area = self.rudder.area_m2, float(changes["rudder"].area_m2)
+            if new_area != old_area:
+                if old_area <= 0.0:
+                    raise ValueError(f"design override rudder.area_m2: {self.name}'s rudder has no area, so its "
+                                     "table's rudder terms cannot be scaled to another area; give hydro as well")
+                changes["hydro"] = self.hydro.with_rudder_scale(new_area / old_area)
+        if "tether" in changes:
+            given = overrides["tether"] if isinstance(overrides["tether"], dict) else {}
+            ratio = self.tether.length_m / float(changes["tether"].length_m)
+            if ratio != 1.0 and "stiffness_n_per_m" not in given:
+                t = changes["tether"]
+                damping = t.damping_n_s_per_m if "damping_n_s_per_m" in given else t.damping_n_s_per_m * math.sqrt(ratio)
+                changes["tether"] = dataclasses.replace(t, stiffness_n_per_m=t.stiffness_n_per_m * ratio,
+                                                        damping_n_s_per_m=damping)
         return dataclasses.replace(self, **changes)
+
+
+def scaled_overrides(design: KiteDesign, factors: dict[str, float]) -> dict:
+    """``design_overrides`` that multiply fields of ``design`` by factors, for model mismatch
+    relative to whatever the design is: ``{"mass_kg": 1.15, "inertia_kg_m2": 1.15,
+    "rudder.area_m2": 0.75, "tether.length_m": 1.1}`` (a sub-spec's field as ``spec.field``).
+    Each factor in (0, 100]; the fields must be numbers or arrays. ``KiteDesign.replace`` then
+    carries what follows from them (the rudder terms of the surface, the tether's stiffness)."""
+    if not isinstance(factors, dict):
+        raise ValueError(f"design_scale: expected a mapping of field -> factor, got {factors!r}")
+    out: dict = {}
+    for key, factor in factors.items():
+        f = check_number(f"design_scale.{key}", factor, 0.0, 100.0, lo_open=True)
+        spec, _, name = key.rpartition(".")
+        owner = getattr(design, spec, None) if spec else design
+        if owner is None or "." in spec or not dataclasses.is_dataclass(owner) or \
+                name not in {x.name for x in dataclasses.fields(owner)}:
+            raise ValueError(f"design_scale: {key!r} is not a field of the design (a top-level field or "
+                             "spec.field, e.g. 'mass_kg', 'rudder.area_m2', 'tether.length_m')")
+        value = getattr(owner, name)
+        if isinstance(value, bool) or not isinstance(value, int | float | np.ndarray):
+            raise ValueError(f"design_scale: {key!r} is not a number or an array ({type(value).__name__})")
+        scaled = (np.asarray(value, dtype=float) * f).tolist() if isinstance(value, np.ndarray) else float(value) * f
+        if spec:
+            out.setdefault(spec, {})[name] = scaled
+        else:
+            out[name] = scaled
+    return out
 
 
 def _as_field(value):

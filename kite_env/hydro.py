@@ -19,6 +19,7 @@ The thesis's "coefficient navigator", made real:
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import hashlib
 import io
@@ -31,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
+
+from kite_env._config import check_number
 
 COEFFICIENTS = ("CD", "CL", "CSF", "Croll", "Cpitch", "Cyaw")
 CONDITIONS = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_rad_s", "rudder_rad")
@@ -353,6 +356,25 @@ class ResponseSurface:
                            a.ravel(), b.ravel(), v.ravel(), r.ravel(), d.ravel(),
                            out.reshape(-1, 6), clamped.reshape(-1))
         return (out, clamped) if return_clamped else out
+
+    def with_rudder_scale(self, factor: float) -> ResponseSurface:
+        """The surface of a kite whose rudder is ``factor`` times as large (an area ratio): every
+        coefficient's rudder increment ``C(x, rudder) - C(x, 0)`` times ``factor``, the rest (the
+        kite at zero rudder input) unchanged. A rudder of another area at the same deflection
+        makes its lift in proportion to its area, the fin's own weathercock unchanged (for a table
+        in the rudder's angle of attack, whose input carries sideslip and yaw rate, the fin's
+        whole lift scales). In the dense Legendre tensor, whose last axis is the rudder input,
+        ``C(x, 0)`` is that axis contracted with ``P_j(s_0)`` at the scaled zero ``s_0``: the
+        orders ``j >= 1`` scale by ``factor`` and the order 0 gains ``(1 - factor) C(x, 0)``.
+        """
+        factor = check_number("rudder area ratio", factor, 0.0, 100.0)
+        lo, hi = self.envelope[4]
+        s0 = min(max(2.0 * (0.0 - lo) / (hi - lo) - 1.0, -1.0), 1.0)
+        p0 = legendre_values(np.array(s0))[: self.shape[4]]
+        c = self.coef.reshape(6, -1, self.shape[4])
+        scaled = factor * c
+        scaled[:, :, 0] += (1.0 - factor) * (c @ p0)
+        return dataclasses.replace(self, coef=scaled.reshape(6, -1))
 
     @property
     def report_table(self) -> str:
