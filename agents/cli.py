@@ -2,8 +2,10 @@
 
     kite-env simulate [--design ... --speed ... --rudder-deg ...]    one flight, thesis-style plots
     kite-env benchmark --agent baseline|constant|random|MODEL --suite quick|full [--compare A B ...]
-    kite-env train --algo ppo|sac|td3 --config configs/train/ALGO.toml [--total-timesteps N] ...
+    kite-env train --algo ppo|sac|td3|tqc|recurrentppo|ars --config configs/train/ALGO.toml
+                   [--total-timesteps N] [--time-budget-min M] [--cpu K] ...
     kite-env evaluate MODEL [--suite full]                            a policy against the baseline
+    kite-env rl-table [--algos ... --seeds ... --budget-min 10]       algorithms x seeds, equal wall clock
     kite-env zoo-config [--check]                                     RL Zoo's YAML from configs/train/
 
 ``kite-env COMMAND --help`` describes each. train and evaluate need the ``[rl]`` extra.
@@ -19,6 +21,7 @@ COMMANDS = {
     "benchmark": "agents.commands.benchmark",
     "train": "agents.commands.train",
     "evaluate": "agents.commands.evaluate",
+    "rl-table": "agents.commands.rl_table",
     "zoo-config": "agents.commands.zoo_config",
 }
 

@@ -1,4 +1,4 @@
-"""A saved Stable-Baselines3 policy behind the agents' interface (needs torch and SB3 only)."""
+"""A saved Stable-Baselines3 or sb3-contrib policy behind the agents' interface (the ``[rl]`` extra)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,30 @@ import numpy as np
 
 from agents.base import Agent
 
-ALGORITHMS = ("ppo", "sac", "td3")
+# the algorithms ``kite-env train --algo`` knows: SB3's, then sb3-contrib's (ARS through its batched
+# evaluation on the native vector env, agents.ars)
+ALGORITHMS = ("ppo", "sac", "td3", "tqc", "recurrentppo", "ars")
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
 META_FILE = "policy.json"
 _CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps")
+
+
+def algorithm_class(name: str):
+    """The SB3 class of an algorithm of :data:`ALGORITHMS` (sb3-contrib imported only when asked)."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"algo: {name!r} is not one of {list(ALGORITHMS)}")
+    if name in ("ppo", "sac", "td3"):
+        import stable_baselines3 as sb3
+
+        return getattr(sb3, name.upper())
+    if name == "ars":
+        from agents.ars import VectorARS
+
+        return VectorARS
+    import sb3_contrib
+
+    return {"tqc": sb3_contrib.TQC, "recurrentppo": sb3_contrib.RecurrentPPO}[name]
 
 
 def model_path(path) -> Path:
@@ -71,7 +90,9 @@ def load_statistics(model, required: bool):
 
 class SB3Policy(Agent):
     """An SB3 model with the observation normalisation it was trained with (VecNormalize's running
-    mean and variance, applied here without a VecEnv)."""
+    mean and variance, applied here without a VecEnv). A recurrent model (RecurrentPPO) keeps its
+    LSTM states in ``state`` and clears them where ``episode_start`` is true, as SB3's ``predict``
+    does."""
 
     def __init__(self, model, obs_mean=None, obs_var=None, clip_obs: float = 10.0, epsilon: float = 1e-8,
                  meta: dict | None = None):
@@ -101,28 +122,25 @@ def load_policy(path, device: str = "cpu") -> Agent:
     (algorithm, env config); a ``ValueError`` if the run normalised observations and the statistics
     are missing. A residual policy comes back as an :class:`agents.residual.ResidualPolicy` over the
     baseline."""
-    import stable_baselines3 as sb3
-
     path = model_path(path)
     if not path.exists():
         raise ValueError(f"policy: {path} does not exist")
     meta = run_metadata(path)
     algo = meta.get("algo")
-    classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     if algo is None:                      # no sidecar: try each algorithm
         for name in ALGORITHMS:
             try:
-                model = classes[name].load(path, device=device)
+                model = algorithm_class(name).load(path, device=device)
                 algo = name
                 break
-            except (KeyError, ValueError, AttributeError, TypeError):
+            except (KeyError, ValueError, AttributeError, TypeError, RuntimeError):
                 continue
         else:
-            raise ValueError(f"policy: {path} is not a PPO, SAC or TD3 model")
+            raise ValueError(f"policy: {path} is not a model of any of {list(ALGORITHMS)}")
     else:
-        if algo not in classes:
+        if algo not in ALGORITHMS:
             raise ValueError(f"policy.json algo: {algo!r} is not one of {list(ALGORITHMS)}")
-        model = classes[algo].load(path, device=device)
+        model = algorithm_class(algo).load(path, device=device)
     meta = {**meta, "algo": algo}
     vn = load_statistics(path, required=trained_with_normalisation(path, meta))
     policy = SB3Policy(model, meta=meta) if vn is None else \

@@ -13,13 +13,15 @@ benchmark.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from kite_env.benchmark import scenario_options
+from kite_env._config import merge_free
+from kite_env.benchmark import scenario_env_kwargs, scenario_options
 from kite_env.vector import TidalKiteVectorEnv
 
 
@@ -46,17 +48,31 @@ class KiteVecEnv(VecEnv):
 
     @classmethod
     def for_suite(cls, scenarios: list[dict], **env_kwargs) -> KiteVecEnv:
-        """One kite per scenario, grouped by design; resets replay the scenarios."""
-        designs = list(dict.fromkeys(sc["design"] for sc in scenarios))
-        ordered = [sc for d in designs for sc in scenarios if sc["design"] == d]
+        """One kite per scenario, grouped by design and env keywords (a scenario's ``env`` table
+        and ``design_scale`` over ``env_kwargs``, as the benchmark makes its env); resets replay the
+        scenarios, with the suite's episode length whatever ``env_kwargs`` say."""
         durations = {float(sc.get("duration_s", 300.0)) for sc in scenarios}
         if len(durations) != 1:
             raise ValueError("for_suite: the scenarios need one duration_s")
-        duration = durations.pop()
-        groups = [TidalKiteVectorEnv(num_envs=sum(sc["design"] == d for sc in ordered),
-                                     autoreset_mode=AutoresetMode.SAME_STEP, design=d, episode_length_s=duration,
-                                     **env_kwargs) for d in designs]
-        return cls(groups, ordered)
+        groups: dict[str, list[dict]] = {}
+        for sc in scenarios:
+            key = json.dumps([sc["design"], sc.get("env", {}), sc.get("design_scale", {})], sort_keys=True)
+            groups.setdefault(key, []).append(sc)
+        envs, ordered = [], []
+        for members in groups.values():
+            own = scenario_env_kwargs(members[0])
+            kwargs = {**env_kwargs, **own}
+            if "design_overrides" in env_kwargs and "design_overrides" in own:
+                kwargs["design_overrides"] = merge_free(env_kwargs["design_overrides"], own["design_overrides"])
+            envs.append(TidalKiteVectorEnv(num_envs=len(members), autoreset_mode=AutoresetMode.SAME_STEP, **kwargs))
+            ordered += members
+        return cls(envs, ordered)
+
+    def seed_kites(self, seeds: list[int | None]) -> None:
+        """A seed per kite for the next reset (SB3's ``seed`` gives kite ``i`` the seed ``s + i``)."""
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed_kites: expected {self.num_envs} seeds, got {len(seeds)}")
+        self._seeds = [None if s is None else int(s) for s in seeds]
 
     # --- VecEnv ----------------------------------------------------------------------------------
     def _replay(self, g: TidalKiteVectorEnv, lo: int, kites) -> None:

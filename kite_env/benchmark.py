@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from kite_env._config import merge_free, load_toml, resolve_config
+from kite_env._config import load_toml, merge_free, resolve_config
 from kite_env.batch import FLOW_RANGES, has_turbine
 from kite_env.design import load_design, scaled_overrides
 from kite_env.env import TidalKiteEnv

@@ -253,7 +253,7 @@ class KiteDesign:
             ratio = self.tether.length_m / float(changes["tether"].length_m)
             if ratio != 1.0 and "stiffness_n_per_m" not in given:
                 t = changes["tether"]
-                damping = t.damping_n_s_per_m if "damping_n_s_per_m" in given else t.damping_n_s_per_m * math.sqrt(ratio)
+                damping = t.damping_n_s_per_m * (1.0 if "damping_n_s_per_m" in given else math.sqrt(ratio))
                 changes["tether"] = dataclasses.replace(t, stiffness_n_per_m=t.stiffness_n_per_m * ratio,
                                                         damping_n_s_per_m=damping)
         return dataclasses.replace(self, **changes)

@@ -79,13 +79,20 @@ TINY = {
             "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=60,epochs=1,batch_size=64}"],
     "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
     "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
+    "tqc": ["learning_starts=200", "batch_size=64", "buffer_size=5000",
+            "policy_kwargs={net_arch=[32,32],n_critics=2,n_quantiles=5}"],
+    "recurrentppo": ["n_steps=64", "batch_size=64", "n_epochs=1",
+                     "policy_kwargs={lstm_hidden_size=16,net_arch={pi=[16],vf=[16]},log_std_init=-1.0}"],
+    # designs: kites per candidate; 2 n_delta = 4 candidates fly 12 kites
+    "ars": ["n_delta=2", "n_top=1", "env_kwargs={episode_length_s=20.0}"],
 }
+STEPS = {"ppo": 2048, "recurrentppo": 2048, "ars": 2400}
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "tqc", "recurrentppo", "ars"])
 def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     out = tmp_path / algo
-    steps = 2048 if algo == "ppo" else 1200
+    steps = STEPS.get(algo, 1200)
     argv = ["--algo", algo, "--config", str(ROOT / "configs" / "train" / f"{algo}.toml"), "--total-timesteps",
             str(steps), "--seed", "3", "--out", str(out), "--no-progress", "--hyperparams", *TINY[algo],
             "designs={deep_green=2,ncsu_fullscale=1}", "eval={suite='quick',freq_steps=1000}",
@@ -103,12 +110,18 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
         assert (bc["teacher_steps"], bc["round_steps"]) == (20, 30)
         assert bc["rounds"] == 1 and bc["samples"] == (20 + 30) * 3
     policy = load_policy(out)
+    classes = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "tqc": "TQC", "recurrentppo": "RecurrentPPO",
+               "ars": "VectorARS"}
+    assert policy.meta["algo"] == algo and type(policy.model).__name__ == classes[algo]
     env = TidalKiteEnv()
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
     assert action.shape == (1,) and np.all(np.abs(action) <= 1.0)
     batch, _ = policy.predict(np.stack([obs, obs]))
     assert batch.shape == (2, 1)
+    flight = run_episode(policy, {"design": "ncsu_fullscale", "flow": {"speed": 1.6}, "depth": 50.0,
+                                  "duration_s": 10.0})
+    assert np.isfinite(flight["mean_power_w"]) and flight["duration_s"] > 0.0
 
 
 def test_tiny_residual_run_loads_as_a_correction_over_each_designs_baseline(tmp_path):

@@ -21,3 +21,21 @@ def set_threads(n: int) -> None:
     except ImportError:
         return
     torch.set_num_threads(n)
+
+
+def pin_to_cpus(cpus: str | None) -> None:
+    """Run this process on the given cores (``"1"`` or ``"0,1"``; None leaves it free), so that
+    two runs at a time on two cores do not share one. Set before torch or numba start threads,
+    which inherit it."""
+    if cpus is None:
+        return
+    import os
+
+    try:
+        wanted = {int(c) for c in str(cpus).split(",") if c.strip()}
+    except ValueError:
+        raise SystemExit(f"--cpu: expected core numbers like 1 or 0,1, got {cpus!r}") from None
+    available = os.sched_getaffinity(0)
+    if not wanted or not wanted <= available:
+        raise SystemExit(f"--cpu: {sorted(wanted)} is not a subset of this process's cores {sorted(available)}")
+    os.sched_setaffinity(0, wanted)

@@ -23,7 +23,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from agents import BUILT_IN_AGENTS, make_agent
-from agents.commands import set_threads
+from agents.commands import pin_to_cpus, set_threads
 from kite_env.benchmark import aggregate, load_suite, run_episode
 from kite_env.report import aggregate_table, table, write
 
@@ -83,7 +83,9 @@ def main(argv=None) -> int:
     ap.add_argument("--suite", default="quick", help="a suite in configs/benchmark/ or a suite file")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
     args = ap.parse_args(argv)
+    pin_to_cpus(args.cpu)
     set_threads(args.threads)
     if args.compare:
         compare(args.compare, args.suite, args.out or Path("out/benchmark"))

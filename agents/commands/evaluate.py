@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from agents import make_agent
-from agents.commands import set_threads
+from agents.commands import pin_to_cpus, set_threads
 from agents.commands.benchmark import compare
 from agents.sb3 import model_path
 from kite_env.benchmark import run_suite
@@ -104,7 +104,9 @@ def main(argv=None) -> int:
     ap.add_argument("--suite", default="quick")
     ap.add_argument("--out", type=Path, default=Path("out/evaluate"))
     ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
     args = ap.parse_args(argv)
+    pin_to_cpus(args.cpu)
     set_threads(args.threads)
     model = model_path(args.model)
     if not model.exists():

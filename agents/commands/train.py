@@ -1,8 +1,21 @@
-"""Train a rudder policy on TidalKite-v0 with Stable-Baselines3.
+"""Train a rudder policy on TidalKite-v0 with Stable-Baselines3 or sb3-contrib.
 
-    kite-env train --algo ppo --config configs/train/ppo.toml [--total-timesteps N] [--seed S]
+    kite-env train --algo ppo|sac|td3|tqc|recurrentppo|ars --config configs/train/ALGO.toml
+                   [--total-timesteps N] [--time-budget-min M] [--seed S] [--cpu K]
                    [--resume RUN/model.zip | RUN/checkpoints/rl_model_N_steps.zip] [--no-warm-start]
                    [--threads 1] [--hyperparams n_steps=64 ...]
+
+``--time-budget-min`` stops the run at a wall-clock budget (counted from the start of the run:
+envs, model, warm start, learning and the evaluations in the loop) and saves the model with its
+statistics as at the end of any run; ``--total-timesteps`` (default the config's ``n_timesteps``)
+is then an upper bound. ``policy.json`` records the steps reached, the wall-clock time, the
+end-to-end env-steps per second and the machine's load average, so a budgeted run can be
+repeated step for step by ``--total-timesteps`` with the steps it reached. ``--cpu K`` pins the
+process to core K (two runs at a time on two cores each get one).
+
+ARS (``agents.ars.VectorARS``) flies all its candidates at once: its config's ``designs`` counts
+the kites of each design per candidate (each flies one evaluation episode), and the training
+VecEnv holds that times ``2 n_delta`` kites.
 
 Hyperparameters are RL-Zoo style, keyed by the env id (TOML, like every config here; the RL Zoo
 YAML files in ``configs/zoo/`` are generated from these by ``kite-env zoo-config``). The training
@@ -31,18 +44,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import tomllib
 from pathlib import Path
 
-from agents.commands import set_threads
+from agents.commands import pin_to_cpus, set_threads
+from agents.sb3 import ALGORITHMS
 
 ENV_ID = "TidalKite-v0"
 META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps",
              "behaviour_cloning", "residual", "critic_warmup_fraction")
 BEST_DIR = "best"
 CHECKPOINT_DIR = "checkpoints"
+EVALUATIONS_FILE = "evaluations.csv"      # timesteps, wall-clock and the suite's return and power per evaluation
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -98,9 +114,12 @@ def policy_kwargs(raw: dict) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="kite-env train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--algo", required=True, choices=("ppo", "sac", "td3"))
+    ap.add_argument("--algo", required=True, choices=ALGORITHMS)
     ap.add_argument("--config", type=Path, required=True)
     ap.add_argument("--total-timesteps", type=float, default=None)
+    ap.add_argument("--time-budget-min", type=float, default=None,
+                    help="stop at this wall-clock budget (minutes, the whole run) and save as at the end")
+    ap.add_argument("--cpu", default=None, help="pin the run to these cores (e.g. 1, or 0,1)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--resume", type=Path, default=None,
                     help="a saved model to continue (a run's model.zip, best/model.zip or a checkpoint)")
@@ -111,13 +130,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/<algo>_s<seed>_<time>)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    if args.time_budget_min is not None and args.time_budget_min <= 0:
+        raise SystemExit(f"--time-budget-min: must be positive, got {args.time_budget_min}")
 
+    pin_to_cpus(args.cpu)
     set_threads(args.threads)
-    import stable_baselines3 as sb3
+    t_start = time.perf_counter()
+    load_start = os.getloadavg()
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.sb3 import META_FILE, MODEL_FILE, NORMALIZE_FILE, statistics_path
+    from agents.sb3 import META_FILE, MODEL_FILE, NORMALIZE_FILE, algorithm_class, statistics_path
     from agents.sb3_vec import KiteVecEnv
     from kite_env.benchmark import load_suite
 
@@ -127,6 +150,12 @@ def main(argv=None) -> int:
         hyper["policy_kwargs"] = policy_kwargs(hyper["policy_kwargs"])
     total = int(args.total_timesteps if args.total_timesteps is not None else cfg["n_timesteps"])
     designs = cfg.get("designs", {"deep_green": 16})
+    train_kites = designs
+    if args.algo == "ars":
+        if "n_eval_episodes" in hyper:
+            raise SystemExit("ars: n_eval_episodes follows from designs (kites per candidate); do not give it")
+        pop = 2 * int(hyper.get("n_delta", 8))
+        train_kites = {d: int(n) * pop for d, n in designs.items()}
     env_kwargs = cfg.get("env_kwargs", {})
     run = args.out or Path("runs") / f"{args.algo}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
     run.mkdir(parents=True, exist_ok=True)
@@ -141,7 +170,7 @@ def main(argv=None) -> int:
 
         return v if residual is None else ResidualVecEnv(v, float(residual["scale"]), env_kwargs)
 
-    venv = KiteVecEnv.make(designs, **env_kwargs)
+    venv = KiteVecEnv.make(train_kites, **env_kwargs)
     venv.seed(args.seed)
     venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")))
     if args.resume:
@@ -152,7 +181,7 @@ def main(argv=None) -> int:
         venv.training = True
     else:
         venv = VecNormalize(venv, **cfg.get("normalize", {}))
-    algo = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[args.algo]
+    algo = algorithm_class(args.algo)
     if args.resume:
         model = algo.load(str(args.resume), env=venv, tensorboard_log=str(run / "tb"), device="cpu")
     else:
@@ -164,6 +193,7 @@ def main(argv=None) -> int:
             "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": None,
             "warm_start": warm_start, "behaviour_cloning": None, "residual": residual, "threads": args.threads,
             "resumed_from": str(args.resume) if args.resume else None,
+            "time_budget_min": args.time_budget_min, "cpu": args.cpu, "load_average_start": load_start,
             "command": " ".join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
 
@@ -214,7 +244,8 @@ def main(argv=None) -> int:
             return True
 
     class SuiteEval(EvalCallback):
-        """EvalCallback that also logs the suite's mean electrical power."""
+        """EvalCallback that also logs the suite's mean electrical power, and writes each evaluation
+        with its wall-clock time to ``evaluations.csv`` (learning curves against time)."""
 
         def _log_success_callback(self, locals_, globals_):
             super()._log_success_callback(locals_, globals_)
@@ -224,9 +255,30 @@ def main(argv=None) -> int:
             if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self._powers = []
                 result = super()._on_step()
-                self.logger.record("eval/mean_power_kw", float(sum(self._powers) / max(len(self._powers), 1)) / 1e3)
+                power_kw = float(sum(self._powers) / max(len(self._powers), 1)) / 1e3
+                self.logger.record("eval/mean_power_kw", power_kw)
+                new = not (run / EVALUATIONS_FILE).exists()
+                with open(run / EVALUATIONS_FILE, "a") as f:
+                    if new:
+                        f.write("timesteps,wall_clock_s,mean_return,mean_power_kw\n")
+                    f.write(f"{self.num_timesteps},{time.perf_counter() - t_start:.2f},{self.last_mean_reward:.6g},"
+                            f"{power_kw:.6g}\n")
                 return result
             return True
+
+    class WallClockBudget(BaseCallback):
+        """Ends the run once the wall-clock budget, counted from the run's start, is spent."""
+
+        def __init__(self, budget_s: float):
+            super().__init__()
+            self.budget_s = budget_s
+            self.stopped_at = None
+
+        def _on_step(self) -> bool:
+            if time.perf_counter() - t_start < self.budget_s:
+                return True
+            self.stopped_at = int(self.num_timesteps)
+            return False
 
     callbacks = [
         CheckpointCallback(save_freq=max(1, int(cfg.get("checkpoint_freq_steps", 1e6)) // n_envs),
@@ -235,19 +287,30 @@ def main(argv=None) -> int:
                   best_model_save_path=None, log_path=str(run), deterministic=True, callback_on_new_best=SaveBest(),
                   verbose=0),
     ]
+    budget = None
+    if args.time_budget_min is not None:
+        budget = WallClockBudget(60.0 * args.time_budget_min)
+        callbacks.append(budget)
     t0 = time.perf_counter()
     model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
                 reset_num_timesteps=args.resume is None)
-    wall = time.perf_counter() - t0 + warm_s
+    learn_s = time.perf_counter() - t0
     model.save(str(run / MODEL_FILE))
     venv.save(str(run / NORMALIZE_FILE))
-    meta.update(timesteps=int(model.num_timesteps), wall_clock_s=wall)
+    wall = time.perf_counter() - t_start
+    steps = int(model.num_timesteps)
+    meta.update(timesteps=steps, wall_clock_s=wall, warm_start_s=warm_s, learn_s=learn_s,
+                env_steps_per_s=steps / max(wall, 1e-9),
+                stopped_by="time_budget" if budget is not None and budget.stopped_at is not None else "timesteps",
+                load_average_end=os.getloadavg())
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
     if (best / META_FILE).exists():                # the best one's metadata gains the run's totals
         best_meta = json.loads((best / META_FILE).read_text())
-        best_meta.update(wall_clock_s=wall, run_timesteps=int(model.num_timesteps))
+        best_meta.update(wall_clock_s=wall, run_timesteps=steps, env_steps_per_s=meta["env_steps_per_s"],
+                         stopped_by=meta["stopped_by"])
         (best / META_FILE).write_text(json.dumps(best_meta, indent=1) + "\n")
-    print(f"trained {model.num_timesteps} steps in {wall / 60:.1f} min; wrote {run}/")
+    print(f"trained {steps} steps in {wall / 60:.1f} min ({meta['env_steps_per_s']:.0f} env-steps/s end to end, "
+          f"stopped by {meta['stopped_by']}); wrote {run}/")
     return 0
 
 

@@ -1,6 +1,6 @@
 """RL Zoo's hyperparameter files, generated from the project's training configs (one source).
 
-    kite-env zoo-config            # writes configs/zoo/{ppo,sac,td3}.yml
+    kite-env zoo-config            # writes configs/zoo/{ppo,sac,td3,tqc,ppo_lstm}.yml
     kite-env zoo-config --check    # exit 1 if the files differ from what the TOML configs give
     kite-env zoo-config --out hyperparams
 
@@ -22,7 +22,10 @@ from pathlib import Path
 from agents.commands.train import ENV_ID, load_config
 from kite_env._config import configs_dir
 
-SOURCES = {"ppo": "ppo_scratch", "sac": "sac", "td3": "td3"}   # RL Zoo file <- configs/train/<source>.toml
+# RL Zoo's algorithm name (and file) <- configs/train/<source>.toml. ARS is left out: this project's
+# flies its candidates at once with `designs` counting kites per candidate (agents.ars), RL Zoo's one
+# candidate after another on n_envs copies of one env, so the same file cannot mean the same run.
+SOURCES = {"ppo": "ppo_scratch", "sac": "sac", "td3": "td3", "tqc": "tqc", "ppo_lstm": "recurrentppo"}
 NOT_EXPRESSIBLE = ("behaviour_cloning", "residual", "critic_warmup_fraction")
 CLI_ONLY = {"eval": "--eval-freq", "checkpoint_freq_steps": "--save-freq"}
 
