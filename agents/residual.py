@@ -30,12 +30,14 @@ def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> n
 
 class GroupTeachers:
     """One baseline controller per design group of a :class:`~agents.sb3_vec.KiteVecEnv`, with its
-    memory per kite; ``act`` labels a batch of raw observations."""
+    memory per kite; ``act`` labels a batch of raw observations. Each is made for the group's nominal
+    design (before its ``design_overrides``), as the benchmark makes the baseline: a perturbed kite
+    is a model mismatch to it."""
 
     def __init__(self, kite_vec_env, env_config: dict | None = None):
         self.spans, self.teachers = [], []
         for g, lo, hi in zip(kite_vec_env.groups, kite_vec_env.offsets[:-1], kite_vec_env.offsets[1:], strict=True):
-            self.teachers.append(make_agent("baseline", design=g.batch.design, env_config=env_config))
+            self.teachers.append(make_agent("baseline", design=g.batch.config["design"], env_config=env_config))
             self.spans.append(slice(int(lo), int(hi)))
         self.states = [None] * len(self.teachers)
 
@@ -99,6 +101,8 @@ class ResidualPolicy(Agent):
         self.baseline = make_agent("baseline", design=design, env_config=env_config)
         self.memory_size = self.baseline.memory_size
         self.meta = getattr(correction, "meta", {})
+        self.observation = getattr(correction, "observation", None)
+        self.control_period_s = getattr(correction, "control_period_s", None)
 
     def for_design(self, design) -> ResidualPolicy:
         return ResidualPolicy(self.correction, self.scale, design, self.env_config)

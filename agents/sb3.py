@@ -102,6 +102,11 @@ class SB3Policy(Agent):
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
         self.meta = meta or {}
+        env_kwargs = self.meta.get("env_kwargs") or {}
+        # what the policy was trained to see and how often it decided: the benchmark harness gives the
+        # env the observation options and holds each action for the control period
+        self.observation = env_kwargs.get("observation")
+        self.control_period_s = env_kwargs.get("control_period_s")
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_mean is None:

@@ -22,7 +22,21 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from kite_env._config import merge_free
 from kite_env.benchmark import scenario_env_kwargs, scenario_options
+from kite_env.design import load_design, scaled_overrides
 from kite_env.vector import TidalKiteVectorEnv
+
+
+def draw_factors(rng: np.random.Generator, ranges: dict[str, list]) -> dict[str, float]:
+    """One factor per key of ``ranges`` (``[low, high]``, uniform), the fields of a key joined by ``+``
+    sharing it."""
+    out = {}
+    for key, value in ranges.items():
+        if not isinstance(value, list | tuple) or len(value) != 2 or not 0.0 < float(value[0]) <= float(value[1]):
+            raise ValueError(f"design_randomisation.factors.{key}: expected [low, high] with 0 < low <= high, "
+                             f"got {value!r}")
+        f = float(rng.uniform(float(value[0]), float(value[1])))
+        out.update({field: f for field in key.split("+")})
+    return out
 
 
 class KiteVecEnv(VecEnv):
@@ -35,22 +49,60 @@ class KiteVecEnv(VecEnv):
         self.groups = groups
         self.offsets = np.cumsum([0] + [g.num_envs for g in groups])
         self.scenarios = scenarios
+        self.group_factors = [{} for _ in groups]
         first = groups[0]
         super().__init__(int(self.offsets[-1]), first.single_observation_space, first.single_action_space)
         self._actions = None
 
     @classmethod
-    def make(cls, design_envs: dict[str, int], **env_kwargs) -> KiteVecEnv:
-        """``{"deep_green": 12, "ncsu_fullscale": 4}`` kites of each design, same env keywords."""
-        groups = [TidalKiteVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, design=d, **env_kwargs)
-                  for d, n in design_envs.items() if n > 0]
-        return cls(groups)
+    def make(cls, design_envs: dict[str, int], design_kwargs: dict[str, dict] | None = None,
+             randomisation: dict | None = None, seed: int = 0, block: int = 1, **env_kwargs) -> KiteVecEnv:
+        """``{"deep_green": 12, "ncsu_fullscale": 4}`` kites of each design with ``env_kwargs``, and a
+        design's own keywords from ``design_kwargs`` merged over them (e.g. its reward weights).
+
+        ``randomisation`` (domain randomisation over designs): ``{"groups": g, "factors": {field:
+        [low, high], ...}}`` splits each design's kites into ``g`` groups (as evenly as they go, at
+        most one group per kite), each
+        a kite whose fields are the nominal's times factors drawn uniformly once from a generator
+        seeded by ``seed`` (fields as :func:`kite_env.design.scaled_overrides` names them; keys joined
+        by ``+`` share one factor, e.g. ``"mass_kg+inertia_kg_m2"``). Groups are whole ``block``s of
+        kites (ARS: the candidates of one evaluation episode fly one kite). The draws are in
+        :attr:`group_factors`."""
+        rng = np.random.default_rng([int(seed), 1103])
+        groups, factors = [], []
+        for d, n in design_envs.items():
+            if n <= 0:
+                continue
+            kwargs = merge_free(env_kwargs, (design_kwargs or {}).get(d, {}))
+            if not randomisation:
+                groups.append(TidalKiteVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, design=d,
+                                                 **kwargs))
+                factors.append({})
+                continue
+            nominal = load_design(d)
+            count = int(randomisation.get("groups", 1))
+            if count < 1:
+                raise ValueError(f"design_randomisation.groups: expected at least 1, got {count}")
+            if n % block:
+                raise ValueError(f"design_randomisation: {n} kites of {d} are not whole blocks of {block}")
+            blocks = n // block
+            for size in block * np.diff(np.linspace(0, blocks, min(count, blocks) + 1).round().astype(int)):
+                drawn = draw_factors(rng, randomisation.get("factors", {}))
+                own = merge_free(kwargs, {"design_overrides": scaled_overrides(nominal, drawn)})
+                groups.append(TidalKiteVectorEnv(num_envs=int(size), autoreset_mode=AutoresetMode.SAME_STEP, design=d,
+                                                 **own))
+                factors.append(drawn)
+        venv = cls(groups)
+        venv.group_factors = factors
+        return venv
 
     @classmethod
-    def for_suite(cls, scenarios: list[dict], **env_kwargs) -> KiteVecEnv:
+    def for_suite(cls, scenarios: list[dict], design_kwargs: dict[str, dict] | None = None,
+                  **env_kwargs) -> KiteVecEnv:
         """One kite per scenario, grouped by design and env keywords (a scenario's ``env`` table
-        and ``design_scale`` over ``env_kwargs``, as the benchmark makes its env); resets replay the
-        scenarios, with the suite's episode length whatever ``env_kwargs`` say."""
+        and ``design_scale`` over ``env_kwargs`` and its design's ``design_kwargs``, as the benchmark
+        makes its env); resets replay the scenarios, with the suite's episode length whatever
+        ``env_kwargs`` say."""
         durations = {float(sc.get("duration_s", 300.0)) for sc in scenarios}
         if len(durations) != 1:
             raise ValueError("for_suite: the scenarios need one duration_s")
@@ -61,9 +113,10 @@ class KiteVecEnv(VecEnv):
         envs, ordered = [], []
         for members in groups.values():
             own = scenario_env_kwargs(members[0])
-            kwargs = {**env_kwargs, **own}
-            if "design_overrides" in env_kwargs and "design_overrides" in own:
-                kwargs["design_overrides"] = merge_free(env_kwargs["design_overrides"], own["design_overrides"])
+            trained = merge_free(env_kwargs, (design_kwargs or {}).get(members[0]["design"], {}))
+            kwargs = {**trained, **own}
+            if "design_overrides" in trained and "design_overrides" in own:
+                kwargs["design_overrides"] = merge_free(trained["design_overrides"], own["design_overrides"])
             envs.append(TidalKiteVectorEnv(num_envs=len(members), autoreset_mode=AutoresetMode.SAME_STEP, **kwargs))
             ordered += members
         return cls(envs, ordered)

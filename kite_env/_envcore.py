@@ -41,7 +41,8 @@ E_TASK = 16           # 0 power, 1 track
 E_TRACK_SIGMA = 17
 E_MAX_TWIST = 18      # rad of accumulated twist that ends the episode
 E_W_ENVELOPE = 19     # penalty per step with the response surface's inputs clamped
-E_SIZE = 20
+E_OBS_PATH = 20       # 1: the path features (signed distance, course error) observed in the task power too
+E_SIZE = 21
 
 # observation
 O_AZIMUTH, O_ELEVATION, O_AZ_SPEED, O_EL_SPEED = 0, 1, 2, 3
@@ -135,7 +136,7 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
     obs[O_TWIST] = ks[KS_TWIST] / (2.0 * _PI)
     dist = 0.0
     course_err = 0.0
-    if ep[E_TASK] == 1.0:
+    if ep[E_TASK] == 1.0 or ep[E_OBS_PATH] == 1.0:
         window = math.pi if just_reset else PATH_WINDOW
         s, dist, forward = closest_point_t(az, el, ks[KS_PATH], ks[KS_PATH + 1], ks[KS_PATH + 2],
                                            ks[KS_PATH + 3], ks[KS_PATH_S], window)

@@ -64,6 +64,9 @@ def default_config() -> dict[str, Any]:
             "envelope": 0.3,               # per step outside the hydrodynamic table (the model is not valid there)
             "termination": 10.0,           # once, when the episode terminates
         },
+        "observation": {
+            "path": False,                 # the track task's path features (obs 18-20) in the task power too
+        },
         "path": {                          # the reference figure eight (task "track", benchmark path error)
             "width_deg": 60.0,             # azimuth span, deg
             "height_deg": 24.0,            # elevation span, deg (reduced to fit between the limits)
@@ -220,8 +223,12 @@ class KiteBatch:
         ep[_envcore.E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
         ep[_envcore.E_MAX_TWIST] = 2.0 * math.pi * self.max_twist_turns
         ep[_envcore.E_W_ENVELOPE] = rw["envelope"]
+        observe_path = cfg["observation"]["path"]
+        if not isinstance(observe_path, bool):
+            raise ValueError(f"observation.path: expected true or false, got {observe_path!r}")
+        ep[_envcore.E_OBS_PATH] = 1.0 if observe_path else 0.0
         self.ep = ep
-        self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" else _envcore.O_POWER_SIZE
+        self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" or observe_path else _envcore.O_POWER_SIZE
         n = self.n
         self.kites = np.zeros((n, _envcore.KS_SIZE))
         self.kites[:, _envcore.KS_X + 9] = 1.0

@@ -160,11 +160,29 @@ def _agent_for(agent, design: str):
     return agent if hasattr(agent, "predict") else agent(design)
 
 
+def agent_hold_steps(ctl, dt: float) -> int:
+    """Control periods of the env over which an agent holds its action: its ``control_period_s`` (a
+    policy trained at a longer period, e.g. 0.2 s, flies the benchmark's 0.1 s env as it learnt:
+    deciding every second step, zero-order hold between) over the env's, a whole number."""
+    period = float(getattr(ctl, "control_period_s", None) or dt)
+    hold = round(period / dt)
+    if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
+        raise ValueError(f"control_period_s: the agent's {period} s is not a whole number of the env's {dt} s periods")
+    return hold
+
+
 def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[str, Any]:
-    """Fly one scenario with an agent and measure it; see the module docstring."""
+    """Fly one scenario with an agent and measure it; see the module docstring. An agent's
+    ``observation`` options (e.g. ``{"path": True}``, what a policy was trained to see) reach the
+    env, which measures the same either way; its ``control_period_s`` sets how long it holds an
+    action (:func:`agent_hold_steps`)."""
     sc = check_scenario(dict(scenario))
-    env = TidalKiteEnv(**scenario_env_kwargs(sc))
-    ctl = _agent_for(agent, env.design.name)
+    kwargs = scenario_env_kwargs(sc)
+    ctl = _agent_for(agent, kwargs["design"].name)
+    if getattr(ctl, "observation", None):
+        kwargs["observation"] = ctl.observation
+    env = TidalKiteEnv(**kwargs)
+    hold = agent_hold_steps(ctl, env.batch.dt)
     obs, info = env.reset(seed=int(sc.get("seed", 0)), options=scenario_options(sc))
     n = env.batch.max_steps
     rec = {k: np.zeros(n + 1) for k in ("t_s", "azimuth", "elevation", "course", "power_w", "tension_n",
@@ -194,7 +212,8 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     k = 0
     reason = ""
     while not (terminated or truncated):
-        action, state = ctl.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
+        if k % hold == 0:
+            action, state = ctl.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         k += 1
         record(k, obs, info, reward)

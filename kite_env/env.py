@@ -13,9 +13,9 @@ from kite_env import _envcore
 from kite_env.batch import KiteBatch, default_config, episode_length_kwargs
 
 
-def observation_space(task: str) -> spaces.Box:
-    """The observation space of a task (the bounds the kernel clips to)."""
-    n = _envcore.O_TRACK_SIZE if task == "track" else _envcore.O_POWER_SIZE
+def observation_space(n: int) -> spaces.Box:
+    """The observation space of the first ``n`` entries (18, or 21 with the path features; the
+    bounds the kernel clips to)."""
     return spaces.Box(np.array(_envcore.OBS_LOW[:n], dtype=np.float32),
                       np.array(_envcore.OBS_HIGH[:n], dtype=np.float32),
                       dtype=np.float32)
@@ -69,7 +69,8 @@ class TidalKiteEnv(gym.Env):
 
     ## Observation Space
 
-    `Box(float32)` of 18 entries (21 for the task `track`), flow-relative so that a policy
+    `Box(float32)` of 18 entries (21 for the task `track`, or with `observation={"path": True}`, which
+    adds the path features to the task `power` without changing its reward), flow-relative so that a policy
     generalises over the flow direction. Unbounded quantities are clipped to wide limits (speed
     ratios +-100, rates +-10 rad/s, tension ratio 10, margins +-2, flow speed 10 m/s, twist +-10).
     The sphere frame's x axis points downstream; azimuth is
@@ -93,8 +94,8 @@ class TidalKiteEnv(gym.Env):
     | 15 | (height above seabed - seabed limit) / water depth | - |
     | 16 | mean flow speed V_f at the kite | m/s |
     | 17 | tether twist: the net turning of the course since the reset | turns |
-    | 18 | signed distance to the reference path, + to its right facing the way it is flown (`track`) | rad |
-    | 19, 20 | sin, cos of the course error to the path's direction (`track`) | - |
+    | 18 | signed distance to the reference path, + to its right facing the way it is flown (`track`, `path`) | rad |
+    | 19, 20 | sin, cos of the course error to the path's direction (`track`, `path`) | - |
 
     The reference path is the lemniscate of Booth of `config["path"]` on the tether sphere, flown
     down through its centre with up-loops at its ends (away from the seabed), as the baseline flies
@@ -216,7 +217,7 @@ class TidalKiteEnv(gym.Env):
         self._step_args = self.batch.single_step_args() if state["_step_args"] else None
 
     def _configure_spaces(self) -> None:
-        self.observation_space = observation_space(self.batch.task)
+        self.observation_space = observation_space(self.batch.obs_size)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.batch.dt))}
 

@@ -42,7 +42,7 @@ class TidalKiteVectorEnv(VectorEnv):
         self.autoreset_mode = mode
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": int(round(1.0 / self.batch.dt))}
-        self.single_observation_space = observation_space(self.batch.task)
+        self.single_observation_space = observation_space(self.batch.obs_size)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -54,8 +54,8 @@ from agents.commands import pin_to_cpus, set_threads
 from agents.sb3 import ALGORITHMS
 
 ENV_ID = "TidalKite-v0"
-META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "normalize", "eval", "checkpoint_freq_steps",
-             "behaviour_cloning", "residual", "critic_warmup_fraction")
+META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "design_env_kwargs", "design_randomisation",
+             "normalize", "eval", "checkpoint_freq_steps", "behaviour_cloning", "residual", "critic_warmup_fraction")
 BEST_DIR = "best"
 CHECKPOINT_DIR = "checkpoints"
 EVALUATIONS_FILE = "evaluations.csv"      # timesteps, wall-clock and the suite's return and power per evaluation
@@ -151,6 +151,7 @@ def main(argv=None) -> int:
     total = int(args.total_timesteps if args.total_timesteps is not None else cfg["n_timesteps"])
     designs = cfg.get("designs", {"deep_green": 16})
     train_kites = designs
+    pop = 1
     if args.algo == "ars":
         if "n_eval_episodes" in hyper:
             raise SystemExit("ars: n_eval_episodes follows from designs (kites per candidate); do not give it")
@@ -170,7 +171,10 @@ def main(argv=None) -> int:
 
         return v if residual is None else ResidualVecEnv(v, float(residual["scale"]), env_kwargs)
 
-    venv = KiteVecEnv.make(train_kites, **env_kwargs)
+    design_kwargs = cfg.get("design_env_kwargs", {})
+    venv = KiteVecEnv.make(train_kites, design_kwargs, cfg.get("design_randomisation"), args.seed,
+                           block=pop if args.algo == "ars" else 1, **env_kwargs)
+    group_factors = venv.group_factors
     venv.seed(args.seed)
     venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")))
     if args.resume:
@@ -193,6 +197,7 @@ def main(argv=None) -> int:
             "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": None,
             "warm_start": warm_start, "behaviour_cloning": None, "residual": residual, "threads": args.threads,
             "resumed_from": str(args.resume) if args.resume else None,
+            "design_env_kwargs": design_kwargs, "design_factors": group_factors,
             "time_budget_min": args.time_budget_min, "cpu": args.cpu, "load_average_start": load_start,
             "command": " ".join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
@@ -224,8 +229,8 @@ def main(argv=None) -> int:
     n_envs = venv.num_envs
     ev = cfg.get("eval", {})
     suite = load_suite(ev.get("suite", "quick"))
-    eval_env = VecNormalize(with_residual(VecMonitor(KiteVecEnv.for_suite(suite, **env_kwargs))), training=False,
-                            norm_reward=False)
+    eval_env = VecNormalize(with_residual(VecMonitor(KiteVecEnv.for_suite(suite, design_kwargs, **env_kwargs))),
+                            training=False, norm_reward=False)
     best = run / BEST_DIR
 
     class SaveBest(BaseCallback):
