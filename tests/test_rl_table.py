@@ -44,7 +44,7 @@ selection = "{pick}"
 [algorithms]
 ppo = {{ config = "ppo_scratch", hyperparams = [
     "n_steps=64", "batch_size=64", "n_epochs=2", "designs={{deep_green=2}}", "{ev}"] }}
-ars = {{ config = "ars", hyperparams = [
+ars_small = {{ algo = "ars", config = "ars", hyperparams = [
     "n_delta=2", "designs={{deep_green=1}}", "env_kwargs={{episode_length_s=10.0}}", "{ev}"] }}
 """)
     out = root / "out"
@@ -55,8 +55,9 @@ ars = {{ config = "ars", hyperparams = [
 def test_every_run_trains_within_its_budget_and_flies_the_reported_suites(toy):
     out = toy["out"]
     report = json.loads((out / "table.json").read_text())
-    assert set(report["algorithms"]) == {"ppo", "ars"} and report["suites"] == ["nominal", "hard"]
-    for algo, runs in report["algorithms"].items():
+    assert set(report["algorithms"]) == {"ppo", "ars_small"} and report["suites"] == ["nominal", "hard"]
+    for row, runs in report["algorithms"].items():
+        algo = row.split("_")[0]                                # a variant's row names its algorithm
         assert [r["seed"] for r in runs] == [0, 1]
         for r in runs:
             run = Path(r["run"])
@@ -99,13 +100,13 @@ def test_the_table_resumes_and_retrains_only_a_run_that_was_cut_off(toy):
     out = toy["out"]
     runs = sorted((out / "runs").iterdir())
     stamps = {p: p.stat().st_mtime_ns for r in runs for p in [r / "policy.json", *r.glob("eval_*/results.json")]}
-    cut = out / "runs" / "ars_s1" / "policy.json"
+    cut = out / "runs" / "ars_small_s1" / "policy.json"
     meta = json.loads(cut.read_text())
     del meta["wall_clock_s"]                                  # as a run killed before its end leaves it
     cut.write_text(json.dumps(meta))
-    assert rl_table.main(["--config", str(toy["config"]), "--out", str(out), "--algos", "ars"]) == 0
+    assert rl_table.main(["--config", str(toy["config"]), "--out", str(out), "--algos", "ars_small"]) == 0
     for path, stamp in stamps.items():
-        if "ars_s1" in str(path):
+        if "ars_small_s1" in str(path):
             assert path.stat().st_mtime_ns != stamp, path     # trained and flown again
         else:
             assert path.stat().st_mtime_ns == stamp, path     # untouched

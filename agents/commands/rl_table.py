@@ -5,8 +5,11 @@ each run under the same wall-clock budget, each run's model on the nominal and t
     kite-env rl-table --algos ppo ars --seeds 0 1 2 --budget-min 10 --out out/rl_table
     kite-env rl-table --report-only --out out/rl_table  # the table from the runs already there
 
-Each run is ``kite-env train --algo A --config configs/train/C.toml --seed S --time-budget-min B
---cpu K`` (one torch and one numba thread, pinned to core K), ``parallel`` runs at a time on
+Each row of the table config's ``algorithms`` is an algorithm with its config in
+``configs/train/`` (and ``hyperparams`` overrides); a row named otherwise than its algorithm gives
+it as ``algo``, so that variants of one algorithm (ablations) are rows of their own. Each run is
+``kite-env train --algo A --config configs/train/C.toml --seed S --time-budget-min B --cpu K``
+(one torch and one numba thread, pinned to core K), ``parallel`` runs at a time on
 distinct cores (two on these two cores), then ``kite-env benchmark`` of its model on every
 reported suite, on the same core. The model is the run's best evaluation on the selection suite
 (``best/``; the final model if no evaluation happened), a suite of scenarios of its own: the
@@ -18,8 +21,9 @@ Resumable: a run whose ``policy.json`` has its totals is not trained again and a
 budget cannot be resumed. Output in ``--out``: ``table.md`` (mean +- std over seeds of the suite's
 mean electrical power, summed return, terminations and peak tension; steps, wall-clock and
 env-steps/s of training), ``table.csv`` and ``table.json`` (every run with the command that made it
-and the one that repeats it step for step: ``--total-timesteps`` with the steps it reached, no
-budget), ``learning_curves.png`` (the selection suite's mean return against wall-clock time and
+and one that repeats it by its step count instead of the clock: ``--total-timesteps`` with the
+steps it reached and no budget, the same run but for the updates the budget cut short),
+``learning_curves.png`` (the selection suite's mean return against wall-clock time and
 against env steps, mean and range over seeds, with the baseline's) and ``logs/``.
 """
 
@@ -57,11 +61,12 @@ def table_config(path, args) -> dict:
     if unknown:
         raise SystemExit(f"--algos: {unknown} are not in the table config's algorithms {list(algorithms)}")
     cfg["scheduled"] = list(args.algos or algorithms)
-    for algo, spec in algorithms.items():
-        if algo not in ALGORITHMS:
-            raise SystemExit(f"rl-table algorithms: {algo!r} is not one of {list(ALGORITHMS)}")
+    for row, spec in algorithms.items():
+        if spec.get("algo", row) not in ALGORITHMS:
+            raise SystemExit(f"rl-table algorithms.{row}: algo {spec.get('algo', row)!r} is not one of "
+                             f"{list(ALGORITHMS)} (a row named otherwise gives its algo)")
         if "config" not in spec:
-            raise SystemExit(f"rl-table algorithms.{algo}: needs a 'config' (a file of configs/train/ or a path)")
+            raise SystemExit(f"rl-table algorithms.{row}: needs a 'config' (a file of configs/train/ or a path)")
     cfg["algorithms"] = algorithms
     if not cfg.get("seeds"):
         raise SystemExit("rl-table: no seeds")
@@ -161,6 +166,7 @@ def schedule(cfg: dict, out: Path, cpus: list[int], extra: list[str]) -> list[st
                 out / LOGS_DIR / f"baseline_{Path(suite).stem}.log"))
     for algo in cfg["scheduled"]:
         spec = cfg["algorithms"][algo]
+        algo_name = spec.get("algo", algo)
         config = train_config_path(spec["config"])
         hyper = [*spec.get("hyperparams", []), *extra]
         chosen_on = eval_suite_of(config, hyper)
@@ -172,7 +178,7 @@ def schedule(cfg: dict, out: Path, cpus: list[int], extra: list[str]) -> list[st
             commands = []
             retrain = not finished(run)
             if retrain:
-                def train(core, a=algo, c=config, s=seed, r=run, h=hyper):
+                def train(core, a=algo_name, c=config, s=seed, r=run, h=hyper):
                     if r.exists():                       # cut off: its budget cannot be resumed
                         import shutil
 
