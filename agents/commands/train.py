@@ -9,9 +9,9 @@
 envs, model, warm start, learning and the evaluations in the loop) and saves the model with its
 statistics as at the end of any run; ``--total-timesteps`` (default the config's ``n_timesteps``)
 is then an upper bound. ``policy.json`` records the steps reached, the wall-clock time, the
-end-to-end env-steps per second and the machine's load average, so a budgeted run can be
-repeated step for step by ``--total-timesteps`` with the steps it reached. ``--cpu K`` pins the
-process to core K (two runs at a time on two cores each get one).
+end-to-end env-steps per second and the machine's load average; ``--total-timesteps`` with the
+steps it reached repeats a budgeted run by its step count (but for the updates the budget cut
+short). ``--cpu K`` pins the process to core K (two runs at a time on two cores each get one).
 
 ARS (``agents.ars.VectorARS``) flies all its candidates at once: its config's ``designs`` counts
 the kites of each design per candidate (each flies one evaluation episode), and the training
@@ -20,7 +20,10 @@ VecEnv holds that times ``2 n_delta`` kites.
 Hyperparameters are RL-Zoo style, keyed by the env id (TOML, like every config here; the RL Zoo
 YAML files in ``configs/zoo/`` are generated from these by ``kite-env zoo-config``). The training
 VecEnv is the SB3 adapter over native vector envs (``agents.sb3_vec.KiteVecEnv``, kites of each
-design in ``designs``), wrapped in ``VecMonitor`` and ``VecNormalize``. Every saved model has the
+design in ``designs``, with ``env_kwargs`` and a design's own ``design_env_kwargs`` over them, e.g.
+its reward weights; with ``design_randomisation = {groups = g, factors = {field = [lo, hi]}}``
+each design's kites in ``g`` groups of randomly scaled kites, drawn once from the seed and
+recorded in ``policy.json``), wrapped in ``VecMonitor`` and ``VecNormalize``. Every saved model has the
 statistics of the same moment beside it (``agents.sb3.statistics_path``): the final
 ``model.zip`` and ``vecnormalize.pkl``; the best evaluation on a fixed benchmark suite (the same
 scenarios as ``kite-env benchmark``) in ``best/``; SB3's checkpoints in ``checkpoints/``. The run's
