@@ -86,228 +86,243 @@ def work_size(n_terms: int) -> int:
     return W_RK4 + 20 + n_terms
 
 
+# --- force blocks (DESIGN.md 5): small kernels that numba inlines into the right-hand side --------
+# Vectors travel as 3-tuples and the rotation body -> NED as a 9-tuple, row-major. LLVM inlines
+# every one of them into ``rhs`` (numba's IR-level ``inline="always"`` measured no faster and
+# compiles slower).
+
+
+@njit(**_JIT)
+def body_to_ned(rot, a):
+    """``R a``: a body-frame vector in NED."""
+    return (rot[0] * a[0] + rot[1] * a[1] + rot[2] * a[2],
+            rot[3] * a[0] + rot[4] * a[1] + rot[5] * a[2],
+            rot[6] * a[0] + rot[7] * a[1] + rot[8] * a[2])
+
+
+@njit(**_JIT)
+def ned_to_body(rot, a):
+    """``R^T a``: an NED vector in the body frame."""
+    return (rot[0] * a[0] + rot[3] * a[1] + rot[6] * a[2],
+            rot[1] * a[0] + rot[4] * a[1] + rot[7] * a[2],
+            rot[2] * a[0] + rot[5] * a[1] + rot[8] * a[2])
+
+
+@njit(**_JIT)
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**_JIT)
+def hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta, scratch):
+    """Response-surface force and moment (body frame, at the mass centre) in the apparent flow
+    ``v_r``: wind axes to body axes, moments moved from the table's reference point.
+
+    Returns ``(force, moment, alpha, beta, coefficients, clamped, rudder_input)``.
+    """
+    ur, vr, wr = v_r
+    speed = math.sqrt(ur * ur + vr * vr + wr * wr)
+    if prm[P_F_HYDRO] == 0.0 or speed <= 1e-9:
+        zero = (0.0, 0.0, 0.0)
+        return zero, zero, 0.0, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), False, delta
+    alpha = math.atan2(wr, ur)
+    sb = min(max(vr / speed, -1.0), 1.0)
+    beta = math.asin(sb)
+    rud_in = delta
+    if prm[P_RUDDER_AOA] != 0.0:
+        rud_in = rudder_angle_of_attack_t(delta, ur, vr, wr, w[0], w[1], w[2],
+                                          prm[P_RRUD], prm[P_RRUD + 1], prm[P_RRUD + 2])
+    c0, c1, c2, c3, c4, c5, clamped = surface_eval_t(hcoef, hshape, henv, hspan, alpha, beta, speed, w[2], rud_in,
+                                                       scratch)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    cb = math.sqrt(1.0 - sb * sb)
+    qs = 0.5 * prm[P_RHO] * speed * speed * prm[P_S]
+    # C_wb [-CD, CSF, -CL]
+    force = (qs * (-ca * cb * c0 - ca * sb * c2 + sa * c1),
+             qs * (-sb * c0 + cb * c2),
+             qs * (-sa * cb * c0 - sa * sb * c2 - ca * c1))
+    arm = cross((prm[P_RREF], prm[P_RREF + 1], prm[P_RREF + 2]), force)
+    moment = (qs * prm[P_B] * c3 + arm[0], qs * prm[P_C] * c4 + arm[1], qs * prm[P_B] * c5 + arm[2])
+    return force, moment, alpha, beta, (c0, c1, c2, c3, c4, c5), clamped, rud_in
+
+
+@njit(**_JIT)
+def damping_moments(prm, speed, w):
+    """Artificial roll and pitch damping ``qbar S b Clp (p b / 2V)`` (and ``c Cmq (q c / 2V)``), with
+    V including the rotation so that it stays a damping (quadratic in the rate) in slack water."""
+    if prm[P_F_DAMP] == 0.0:
+        return 0.0, 0.0
+    hb = 0.5 * prm[P_B]
+    v_damp = math.sqrt(speed * speed + hb * hb * (w[0] * w[0] + w[1] * w[1]))
+    k = 0.25 * prm[P_RHO] * prm[P_S] * v_damp
+    return k * prm[P_B] * prm[P_B] * prm[P_CLP] * w[0], k * prm[P_C] * prm[P_C] * prm[P_CMQ] * w[1]
+
+
+@njit(**_JIT)
+def gravity_force(prm, down_b):
+    """Weight along NED +z, at the mass centre (no moment); ``down_b`` is NED z in body axes."""
+    wg = prm[P_F_GRAV] * prm[P_MASS] * prm[P_G]
+    return wg * down_b[0], wg * down_b[1], wg * down_b[2]
+
+
+@njit(**_JIT)
+def buoyancy_loads(prm, down_b):
+    """Buoyancy along NED -z at the centre of volume: force and moment about the mass centre."""
+    wb = -prm[P_F_BUOY] * prm[P_RHO] * prm[P_G] * prm[P_VOL]
+    force = (wb * down_b[0], wb * down_b[1], wb * down_b[2])
+    return force, cross((prm[P_RB], prm[P_RB + 1], prm[P_RB + 2]), force)
+
+
+@njit(**_JIT)
+def tether_loads(prm, rot, pos, p_dot, w, v_r):
+    """Damped string from the swivel (origin) to the attachment point ``r_t``, with the drag of a
+    straight tether lumped at the kite.
+
+    Returns ``(force, moment, tension, length, length_rate)``, force and moment in the body frame.
+    """
+    r_t = (prm[P_RT], prm[P_RT + 1], prm[P_RT + 2])
+    arm = body_to_ned(rot, r_t)
+    anchor = (pos[0] + arm[0], pos[1] + arm[1], pos[2] + arm[2])
+    length = math.sqrt(anchor[0] * anchor[0] + anchor[1] * anchor[1] + anchor[2] * anchor[2])
+    zero = (0.0, 0.0, 0.0)
+    if prm[P_F_TETHER] == 0.0 or length <= 1e-9:
+        return zero, zero, 0.0, length, 0.0
+    ex, ey, ez = anchor[0] / length, anchor[1] / length, anchor[2] / length
+    w_r = cross(w, r_t)
+    spin = body_to_ned(rot, w_r)
+    ldot = ex * (p_dot[0] + spin[0]) + ey * (p_dot[1] + spin[1]) + ez * (p_dot[2] + spin[2])
+    tension = 0.0
+    if length >= prm[P_L0]:
+        tension = max(prm[P_K] * (length - prm[P_L0]) + prm[P_CTETHER] * ldot, 0.0)
+    fx, fy, fz = -tension * ex, -tension * ey, -tension * ez
+    if prm[P_CDD] > 0.0:
+        # drag of a straight tether lumped at the kite (1/4 rule): apparent velocity of the
+        # attachment point normal to the tether
+        rv = body_to_ned(rot, (v_r[0] + w_r[0], v_r[1] + w_r[1], v_r[2] + w_r[2]))
+        along = rv[0] * ex + rv[1] * ey + rv[2] * ez
+        nx, ny, nz = rv[0] - along * ex, rv[1] - along * ey, rv[2] - along * ez
+        kd = -0.125 * prm[P_RHO] * prm[P_CDD] * length * math.sqrt(nx * nx + ny * ny + nz * nz)
+        fx += kd * nx
+        fy += kd * ny
+        fz += kd * nz
+    force = ned_to_body(rot, (fx, fy, fz))
+    return force, cross(r_t, force), tension, length, ldot
+
+
+@njit(**_JIT)
+def turbine_loads(prm, v_r, w):
+    """Turbine in drag mode: thrust against the apparent flow at the hub, power capped at rated.
+
+    Returns ``(force, moment, shaft_power, electrical_power, hub_speed)``.
+    """
+    zero = (0.0, 0.0, 0.0)
+    if prm[P_F_TURB] == 0.0 or prm[P_TAREA] <= 0.0:
+        return zero, zero, 0.0, 0.0, 0.0
+    r_hub = (prm[P_RTURB], prm[P_RTURB + 1], prm[P_RTURB + 2])
+    spin = cross(w, r_hub)
+    vh = (v_r[0] + spin[0], v_r[1] + spin[1], v_r[2] + spin[2])
+    hub_speed = math.sqrt(vh[0] * vh[0] + vh[1] * vh[1] + vh[2] * vh[2])
+    kt = -0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CT] * hub_speed
+    force = (kt * vh[0], kt * vh[1], kt * vh[2])
+    p_shaft = 0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CP] * hub_speed * hub_speed * hub_speed
+    p_elec = min(prm[P_ETA] * p_shaft, prm[P_PRATED])
+    return force, cross(r_hub, force), p_shaft, p_elec, hub_speed
+
+
+@njit(**_JIT)
+def added_mass_times(prm, k0, a, b):
+    """Rows ``k0 .. k0+2`` of ``M_A`` times the 6-vector ``[a; b]``."""
+    k = P_MA + 6 * k0
+    return (prm[k] * a[0] + prm[k + 1] * a[1] + prm[k + 2] * a[2]
+            + prm[k + 3] * b[0] + prm[k + 4] * b[1] + prm[k + 5] * b[2],
+            prm[k + 6] * a[0] + prm[k + 7] * a[1] + prm[k + 8] * a[2]
+            + prm[k + 9] * b[0] + prm[k + 10] * b[1] + prm[k + 11] * b[2],
+            prm[k + 12] * a[0] + prm[k + 13] * a[1] + prm[k + 14] * a[2]
+            + prm[k + 15] * b[0] + prm[k + 16] * b[1] + prm[k + 17] * b[2])
+
+
+@njit(**_JIT)
+def inertial_terms(prm, v, w, v_r, a_c):
+    """``-C_RB(nu) nu - C_A(nu_r) nu_r + M_A [a_c; 0]`` (force, moment), Kirchhoff's form of C_A
+    with the Munk entries zeroed when the table carries the Munk moment."""
+    m = prm[P_MASS]
+    i0 = P_INERTIA
+    iw = (prm[i0] * w[0] + prm[i0 + 1] * w[1] + prm[i0 + 2] * w[2],
+          prm[i0 + 3] * w[0] + prm[i0 + 4] * w[1] + prm[i0 + 5] * w[2],
+          prm[i0 + 6] * w[0] + prm[i0 + 7] * w[1] + prm[i0 + 8] * w[2])
+    wv = cross(w, v)
+    wiw = cross(w, iw)
+    a1 = added_mass_times(prm, 0, v_r, w)
+    a2 = added_mass_times(prm, 3, v_r, w)
+    a1w = cross(a1, w)
+    a1v = cross(a1, v_r)
+    a2w = cross(a2, w)
+    g0 = -m * wv[0] + a1w[0]
+    g1 = -m * wv[1] + a1w[1]
+    g2 = -m * wv[2] + a1w[2]
+    g3 = -wiw[0] + a1v[0] + a2w[0]
+    g4 = -wiw[1] + a1v[1] + a2w[1]
+    g5 = -wiw[2] + a1v[2] + a2w[2]
+    if prm[P_MUNK] != 0.0:
+        # restore the zeroed entries of C_A (they were subtracted above with the full C_A)
+        ur, vr, wr = v_r
+        p, q, r = w
+        g0 += a1[2] * q - a1[1] * r
+        g1 += a1[0] * r
+        g2 += -a1[0] * q
+        g4 += -a1[2] * ur + a1[0] * wr
+        g5 += a1[1] * ur - a1[0] * vr
+    zero = (0.0, 0.0, 0.0)
+    fa = added_mass_times(prm, 0, a_c, zero)
+    ma = added_mass_times(prm, 3, a_c, zero)
+    return (g0 + fa[0], g1 + fa[1], g2 + fa[2]), (g3 + ma[0], g4 + ma[1], g5 + ma[2])
+
+
 @njit(**_JIT)
 def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xdot, aux, want_aux, scratch):
     """State derivative ``xdot`` (13) at ``(t, x)`` with rudder ``delta`` (rad); loads into ``aux``."""
-    u, v, w = x[0], x[1], x[2]
-    p, q, r = x[6], x[7], x[8]
+    v = (x[0], x[1], x[2])
+    pos = (x[3], x[4], x[5])
+    w = (x[6], x[7], x[8])
     qn = math.sqrt(x[9] * x[9] + x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
-    e0, e1, e2, e3 = x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_t(e0, e1, e2, e3)
+    rot = rotation_t(x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn)
+    p_dot = body_to_ned(rot, v)
 
-    # kinematics
-    pdx = r00 * u + r01 * v + r02 * w
-    pdy = r10 * u + r11 * v + r12 * w
-    pdz = r20 * u + r21 * v + r22 * w
+    # flow at the kite in body axes, its rate seen from the rotating body, the apparent flow
+    vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h = flow_eval_t(t, pos[2], row, knots, sv, st, sh)
+    hdot = -p_dot[2]
+    c_b = ned_to_body(rot, (vn, ve, vd))
+    a_b = ned_to_body(rot, (vn_t + vn_h * hdot, ve_t + ve_h * hdot, vd_t + vd_h * hdot))
+    wc = cross(w, c_b)
+    a_c = (a_b[0] - wc[0], a_b[1] - wc[1], a_b[2] - wc[2])
+    v_r = (v[0] - c_b[0], v[1] - c_b[1], v[2] - c_b[2])
+    speed = math.sqrt(v_r[0] * v_r[0] + v_r[1] * v_r[1] + v_r[2] * v_r[2])
 
-    # flow at the kite, in body axes, and its rate along the path
-    vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h = flow_eval_t(t, x[5], row, knots, sv, st, sh)
-    hdot = -pdz
-    an = vn_t + vn_h * hdot
-    ae = ve_t + ve_h * hdot
-    ad = vd_t + vd_h * hdot
-    cbx = r00 * vn + r10 * ve + r20 * vd
-    cby = r01 * vn + r11 * ve + r21 * vd
-    cbz = r02 * vn + r12 * ve + r22 * vd
-    ur, vr, wr = u - cbx, v - cby, w - cbz
-    speed = math.sqrt(ur * ur + vr * vr + wr * wr)
+    f_h, m_h, alpha, beta, coef, clamped, rud_in = hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta,
+                                                                      scratch)
+    dmx, dmy = damping_moments(prm, speed, w)
+    down_b = (rot[6], rot[7], rot[8])
+    f_g = gravity_force(prm, down_b)
+    f_b, m_b = buoyancy_loads(prm, down_b)
+    f_t, m_t, tension, length, ldot = tether_loads(prm, rot, pos, p_dot, w, v_r)
+    f_u, m_u, p_shaft, p_elec, hub_speed = turbine_loads(prm, v_r, w)
+    f_i, m_i = inertial_terms(prm, v, w, v_r, a_c)
 
-    fx = fy = fz = mx = my = mz = 0.0
-
-    # hydrodynamics (response surface), wind axes -> body axes
-    alpha = 0.0
-    beta = 0.0
-    qbar = 0.5 * prm[P_RHO] * speed * speed
-    c0 = c1 = c2 = c3 = c4 = c5 = 0.0
-    clamped = False
-    rud_in = delta
-    hfx = hfy = hfz = hmx = hmy = hmz = 0.0
-    if prm[P_F_HYDRO] != 0.0 and speed > 1e-9:
-        alpha = math.atan2(wr, ur)
-        sb = vr / speed
-        if sb > 1.0:
-            sb = 1.0
-        elif sb < -1.0:
-            sb = -1.0
-        beta = math.asin(sb)
-        if prm[P_RUDDER_AOA] != 0.0:
-            rud_in = rudder_angle_of_attack_t(delta, ur, vr, wr, p, q, r, prm[P_RRUD], prm[P_RRUD + 1], prm[P_RRUD + 2])
-        c0, c1, c2, c3, c4, c5, clamped = surface_eval_t(hcoef, hshape, henv, hspan, alpha, beta, speed, r, rud_in,
-                                                           scratch)
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        cb = math.sqrt(1.0 - sb * sb)
-        qs = qbar * prm[P_S]
-        # C_wb [-CD, CSF, -CL]
-        hfx = qs * (-ca * cb * c0 - ca * sb * c2 + sa * c1)
-        hfy = qs * (-sb * c0 + cb * c2)
-        hfz = qs * (-sa * cb * c0 - sa * sb * c2 - ca * c1)
-        rx, ry, rz = prm[P_RREF], prm[P_RREF + 1], prm[P_RREF + 2]
-        hmx = qs * prm[P_B] * c3 + ry * hfz - rz * hfy
-        hmy = qs * prm[P_C] * c4 + rz * hfx - rx * hfz
-        hmz = qs * prm[P_B] * c5 + rx * hfy - ry * hfx
-    fx += hfx
-    fy += hfy
-    fz += hfz
-    mx += hmx
-    my += hmy
-    mz += hmz
-
-    # artificial roll and pitch damping: qbar S b Clp (p b / 2V), with V including rotation so
-    # that it stays a damping (quadratic in the rate) in slack water
-    dmx = dmy = 0.0
-    if prm[P_F_DAMP] != 0.0:
-        hb = 0.5 * prm[P_B]
-        vd_speed = math.sqrt(speed * speed + hb * hb * (p * p + q * q))
-        k = 0.25 * prm[P_RHO] * prm[P_S] * vd_speed
-        dmx = k * prm[P_B] * prm[P_B] * prm[P_CLP] * p
-        dmy = k * prm[P_C] * prm[P_C] * prm[P_CMQ] * q
-    mx += dmx
-    my += dmy
-
-    # gravity (at the mass centre) and buoyancy (at the centre of volume), along NED z
-    wg = prm[P_F_GRAV] * prm[P_MASS] * prm[P_G]
-    gfx, gfy, gfz = wg * r20, wg * r21, wg * r22
-    wb = -prm[P_F_BUOY] * prm[P_RHO] * prm[P_G] * prm[P_VOL]
-    bfx, bfy, bfz = wb * r20, wb * r21, wb * r22
-    bx, by, bz = prm[P_RB], prm[P_RB + 1], prm[P_RB + 2]
-    bmx = by * bfz - bz * bfy
-    bmy = bz * bfx - bx * bfz
-    bmz = bx * bfy - by * bfx
-    fx += gfx + bfx
-    fy += gfy + bfy
-    fz += gfz + bfz
-    mx += bmx
-    my += bmy
-    mz += bmz
-
-    # tether: damped spring from the swivel (origin) to the attachment point, a string
-    tx, ty, tz = prm[P_RT], prm[P_RT + 1], prm[P_RT + 2]
-    anx = x[3] + r00 * tx + r01 * ty + r02 * tz
-    any_ = x[4] + r10 * tx + r11 * ty + r12 * tz
-    anz = x[5] + r20 * tx + r21 * ty + r22 * tz
-    length = math.sqrt(anx * anx + any_ * any_ + anz * anz)
-    tension = 0.0
-    ldot = 0.0
-    tfx = tfy = tfz = tmx = tmy = tmz = 0.0
-    if prm[P_F_TETHER] != 0.0 and length > 1e-9:
-        ex, ey, ez = anx / length, any_ / length, anz / length
-        wrx = q * tz - r * ty                       # w x r_t (body)
-        wry = r * tx - p * tz
-        wrz = p * ty - q * tx
-        vax = pdx + r00 * wrx + r01 * wry + r02 * wrz
-        vay = pdy + r10 * wrx + r11 * wry + r12 * wrz
-        vaz = pdz + r20 * wrx + r21 * wry + r22 * wrz
-        ldot = ex * vax + ey * vay + ez * vaz
-        if length >= prm[P_L0]:
-            tension = prm[P_K] * (length - prm[P_L0]) + prm[P_CTETHER] * ldot
-            if tension < 0.0:
-                tension = 0.0
-        fnx, fny, fnz = -tension * ex, -tension * ey, -tension * ez
-        if prm[P_CDD] > 0.0:
-            # drag of a straight tether lumped at the kite (1/4 rule): apparent velocity of the
-            # attachment point normal to the tether
-            gx, gy, gz = ur + wrx, vr + wry, wr + wrz
-            rvx = r00 * gx + r01 * gy + r02 * gz
-            rvy = r10 * gx + r11 * gy + r12 * gz
-            rvz = r20 * gx + r21 * gy + r22 * gz
-            along = rvx * ex + rvy * ey + rvz * ez
-            nx, ny, nz = rvx - along * ex, rvy - along * ey, rvz - along * ez
-            vn_perp = math.sqrt(nx * nx + ny * ny + nz * nz)
-            kd = -0.125 * prm[P_RHO] * prm[P_CDD] * length * vn_perp
-            fnx += kd * nx
-            fny += kd * ny
-            fnz += kd * nz
-        tfx = r00 * fnx + r10 * fny + r20 * fnz
-        tfy = r01 * fnx + r11 * fny + r21 * fnz
-        tfz = r02 * fnx + r12 * fny + r22 * fnz
-        tmx = ty * tfz - tz * tfy
-        tmy = tz * tfx - tx * tfz
-        tmz = tx * tfy - ty * tfx
-    fx += tfx
-    fy += tfy
-    fz += tfz
-    mx += tmx
-    my += tmy
-    mz += tmz
-
-    # turbine in drag mode: thrust against the apparent flow at the hub, power capped at rated
-    ufx = ufy = ufz = umx = umy = umz = 0.0
-    hub_speed = 0.0
-    p_shaft = 0.0
-    p_elec = 0.0
-    if prm[P_F_TURB] != 0.0 and prm[P_TAREA] > 0.0:
-        hx, hy, hz = prm[P_RTURB], prm[P_RTURB + 1], prm[P_RTURB + 2]
-        vhx = ur + q * hz - r * hy
-        vhy = vr + r * hx - p * hz
-        vhz = wr + p * hy - q * hx
-        hub_speed = math.sqrt(vhx * vhx + vhy * vhy + vhz * vhz)
-        kt = -0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CT] * hub_speed
-        ufx, ufy, ufz = kt * vhx, kt * vhy, kt * vhz
-        umx = hy * ufz - hz * ufy
-        umy = hz * ufx - hx * ufz
-        umz = hx * ufy - hy * ufx
-        p_shaft = 0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CP] * hub_speed * hub_speed * hub_speed
-        p_elec = min(prm[P_ETA] * p_shaft, prm[P_PRATED])
-    fx += ufx
-    fy += ufy
-    fz += ufz
-    mx += umx
-    my += umy
-    mz += umz
-
-    # inertial terms: -C_RB(nu) nu - C_A(nu_r) nu_r + M_A [a_c; 0]
-    m = prm[P_MASS]
-    i0 = P_INERTIA
-    iwx = prm[i0] * p + prm[i0 + 1] * q + prm[i0 + 2] * r
-    iwy = prm[i0 + 3] * p + prm[i0 + 4] * q + prm[i0 + 5] * r
-    iwz = prm[i0 + 6] * p + prm[i0 + 7] * q + prm[i0 + 8] * r
-    g0 = -m * (q * w - r * v)
-    g1 = -m * (r * u - p * w)
-    g2 = -m * (p * v - q * u)
-    g3 = -(q * iwz - r * iwy)
-    g4 = -(r * iwx - p * iwz)
-    g5 = -(p * iwy - q * iwx)
-    a = P_MA
-    a1x = prm[a] * ur + prm[a + 1] * vr + prm[a + 2] * wr + prm[a + 3] * p + prm[a + 4] * q + prm[a + 5] * r
-    a1y = prm[a + 6] * ur + prm[a + 7] * vr + prm[a + 8] * wr + prm[a + 9] * p + prm[a + 10] * q + prm[a + 11] * r
-    a1z = prm[a + 12] * ur + prm[a + 13] * vr + prm[a + 14] * wr + prm[a + 15] * p + prm[a + 16] * q + prm[a + 17] * r
-    a2x = prm[a + 18] * ur + prm[a + 19] * vr + prm[a + 20] * wr + prm[a + 21] * p + prm[a + 22] * q + prm[a + 23] * r
-    a2y = prm[a + 24] * ur + prm[a + 25] * vr + prm[a + 26] * wr + prm[a + 27] * p + prm[a + 28] * q + prm[a + 29] * r
-    a2z = prm[a + 30] * ur + prm[a + 31] * vr + prm[a + 32] * wr + prm[a + 33] * p + prm[a + 34] * q + prm[a + 35] * r
-    g0 += a1y * r - a1z * q                    # + a1 x w
-    g1 += a1z * p - a1x * r
-    g2 += a1x * q - a1y * p
-    g3 += (a1y * wr - a1z * vr) + (a2y * r - a2z * q)    # + a1 x v_r + a2 x w
-    g4 += (a1z * ur - a1x * wr) + (a2z * p - a2x * r)
-    g5 += (a1x * vr - a1y * ur) + (a2x * q - a2y * p)
-    if prm[P_MUNK] != 0.0:
-        # restore the zeroed entries of C_A (they were subtracted above with the full C_A)
-        g0 += a1z * q - a1y * r
-        g1 += a1x * r
-        g2 += -a1x * q
-        g4 += -a1z * ur + a1x * wr
-        g5 += a1y * ur - a1x * vr
-    # flow acceleration seen from the rotating body: a_c = -w x c_b + R^T a_ned
-    acx = -(q * cbz - r * cby) + r00 * an + r10 * ae + r20 * ad
-    acy = -(r * cbx - p * cbz) + r01 * an + r11 * ae + r21 * ad
-    acz = -(p * cby - q * cbx) + r02 * an + r12 * ae + r22 * ad
-    g0 += prm[a] * acx + prm[a + 1] * acy + prm[a + 2] * acz
-    g1 += prm[a + 6] * acx + prm[a + 7] * acy + prm[a + 8] * acz
-    g2 += prm[a + 12] * acx + prm[a + 13] * acy + prm[a + 14] * acz
-    g3 += prm[a + 18] * acx + prm[a + 19] * acy + prm[a + 20] * acz
-    g4 += prm[a + 24] * acx + prm[a + 25] * acy + prm[a + 26] * acz
-    g5 += prm[a + 30] * acx + prm[a + 31] * acy + prm[a + 32] * acz
-
-    b0, b1, b2, b3, b4, b5 = fx + g0, fy + g1, fz + g2, mx + g3, my + g4, mz + g5
+    b0 = f_h[0] + f_g[0] + f_b[0] + f_t[0] + f_u[0] + f_i[0]
+    b1 = f_h[1] + f_g[1] + f_b[1] + f_t[1] + f_u[1] + f_i[1]
+    b2 = f_h[2] + f_g[2] + f_b[2] + f_t[2] + f_u[2] + f_i[2]
+    b3 = m_h[0] + dmx + m_b[0] + m_t[0] + m_u[0] + m_i[0]
+    b4 = m_h[1] + dmy + m_b[1] + m_t[1] + m_u[1] + m_i[1]
+    b5 = m_h[2] + m_b[2] + m_t[2] + m_u[2] + m_i[2]
     for i in range(6):
         j = P_MINV + 6 * i
         acc = (prm[j] * b0 + prm[j + 1] * b1 + prm[j + 2] * b2
                + prm[j + 3] * b3 + prm[j + 4] * b4 + prm[j + 5] * b5)
         xdot[i if i < 3 else i + 3] = acc
-    xdot[3] = pdx
-    xdot[4] = pdy
-    xdot[5] = pdz
-    qd0, qd1, qd2, qd3 = quaternion_rate_t(x[9], x[10], x[11], x[12], p, q, r)
+    xdot[3] = p_dot[0]
+    xdot[4] = p_dot[1]
+    xdot[5] = p_dot[2]
+    qd0, qd1, qd2, qd3 = quaternion_rate_t(x[9], x[10], x[11], x[12], w[0], w[1], w[2])
     xdot[9] = qd0
     xdot[10] = qd1
     xdot[11] = qd2
@@ -320,7 +335,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
         aux[A_ALPHA] = alpha
         aux[A_BETA] = beta
         aux[A_SPEED] = speed
-        aux[A_QBAR] = qbar
+        aux[A_QBAR] = 0.5 * prm[P_RHO] * speed * speed
         aux[A_POWER] = p_elec
         aux[A_POWER_SHAFT] = p_shaft
         aux[A_HUB_SPEED] = hub_speed
@@ -329,29 +344,22 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
         aux[A_VC] = vn
         aux[A_VC + 1] = ve
         aux[A_VC + 2] = vd
-        aux[A_COEF] = c0
-        aux[A_COEF + 1] = c1
-        aux[A_COEF + 2] = c2
-        aux[A_COEF + 3] = c3
-        aux[A_COEF + 4] = c4
-        aux[A_COEF + 5] = c5
-        _put6(aux, A_HYDRO, hfx, hfy, hfz, hmx, hmy, hmz)
-        _put6(aux, A_TETHER, tfx, tfy, tfz, tmx, tmy, tmz)
-        _put6(aux, A_GRAV, gfx, gfy, gfz, 0.0, 0.0, 0.0)
-        _put6(aux, A_BUOY, bfx, bfy, bfz, bmx, bmy, bmz)
-        _put6(aux, A_TURB, ufx, ufy, ufz, umx, umy, umz)
-        _put6(aux, A_DAMP, 0.0, 0.0, 0.0, dmx, dmy, 0.0)
-        _put6(aux, A_INERTIAL, g0, g1, g2, g3, g4, g5)
+        for k in range(6):
+            aux[A_COEF + k] = coef[k]
+        _put3(aux, A_HYDRO, f_h, m_h)
+        _put3(aux, A_TETHER, f_t, m_t)
+        _put3(aux, A_GRAV, f_g, (0.0, 0.0, 0.0))
+        _put3(aux, A_BUOY, f_b, m_b)
+        _put3(aux, A_TURB, f_u, m_u)
+        _put3(aux, A_DAMP, (0.0, 0.0, 0.0), (dmx, dmy, 0.0))
+        _put3(aux, A_INERTIAL, f_i, m_i)
 
 
 @njit(**_JIT)
-def _put6(aux, k, a, b, c, d, e, f):
-    aux[k] = a
-    aux[k + 1] = b
-    aux[k + 2] = c
-    aux[k + 3] = d
-    aux[k + 4] = e
-    aux[k + 5] = f
+def _put3(aux, k, force, moment):
+    for i in range(3):
+        aux[k + i] = force[i]
+        aux[k + 3 + i] = moment[i]
 
 
 @njit(**_JIT)

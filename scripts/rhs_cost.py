@@ -1,0 +1,93 @@
+"""Cost of one compiled right-hand side (``kite_env._core.rhs``) by flow, in nanoseconds per call.
+
+    python scripts/rhs_cost.py [--design deep_green] [--calls 200000] [--repeats 15] [--out out/rhs_cost.json]
+
+The right-hand side is called in a compiled loop (no Python in between) at a crosswind-flight state
+(the kite at 10 m/s along its body x), its time advanced by 1 ms per call so that the flow is
+evaluated afresh; each configuration keeps the best of ``--repeats`` interleaved runs (the machine
+is shared: ratios within one run are what count). Configurations: a steady flow, a steady turbulent
+flow, and a sheared tidal turbulent flow; the difference between the steady and the turbulent rows
+is the turbulence's cost per call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+from tqdm import tqdm
+
+from kite_env import _core
+from kite_env.flow import TidalFlow
+from kite_env.plant import KitePlant
+
+FLOWS = {
+    "steady 1.6 m/s": {"speed": 1.6, "direction_deg": 30.0},
+    "steady 1.6 m/s, turbulence 8 %": {"speed": 1.6, "direction_deg": 30.0, "turbulence_intensity": 0.08,
+                                        "turbulence_time_s": 10.0, "seed": 3},
+    "tide, shear 1/7, turbulence 8 %": {"speed": 1.6, "amplitude": 0.5, "period_s": 44714.0,
+                                         "direction_deg": 30.0, "shear_exponent": 1 / 7,
+                                         "turbulence_intensity": 0.08, "turbulence_time_s": 10.0, "seed": 3},
+}
+
+
+@njit(cache=True, nogil=True)
+def _loop(calls, t0, x, delta, prm, hydro, flow, xdot, aux, scratch):
+    acc = 0.0
+    for k in range(calls):
+        _core.rhs(t0 + 1e-3 * k, x, delta, prm, *hydro, *flow, xdot, aux, False, scratch)
+        acc += xdot[0]
+    return acc
+
+
+def configuration(design: str, flow_kwargs: dict, calls: int):
+    flow = TidalFlow(water_depth_m=100.0, **flow_kwargs)
+    plant = KitePlant(design, flow)
+    x = plant.initial_state(50.0)
+    x[0] = 10.0
+    x[6:9] = [0.02, -0.01, 0.05]
+    hydro = tuple(plant.hydro_arrays)
+    flow_arrays = tuple(plant.flow_arrays(2.0 + 1e-3 * calls))
+    xdot = np.empty(13)
+    aux = np.zeros(_core.A_SIZE)
+    scratch = np.zeros(_core.work_size(hydro[0].shape[1]))[_core.W_RK4:]
+
+    def run() -> float:
+        t = time.perf_counter()
+        _loop(calls, 1.0, x, 0.05, plant.prm, hydro, flow_arrays, xdot, aux, scratch)
+        return (time.perf_counter() - t) / calls
+
+    run()                       # compile and warm up
+    return run
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--design", default="deep_green")
+    ap.add_argument("--calls", type=int, default=200_000)
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--out", type=Path, default=Path("out/rhs_cost.json"))
+    args = ap.parse_args(argv)
+    runs = {name: configuration(args.design, kw, args.calls) for name, kw in FLOWS.items()}
+    best = dict.fromkeys(runs, float("inf"))
+    for _ in tqdm(range(args.repeats), desc="timing rounds", unit="round"):
+        for name, run in runs.items():
+            best[name] = min(best[name], run())
+    lines = [f"| flow ({args.design}) | ns per right-hand side |", "|---|---|"]
+    lines += [f"| {name} | {1e9 * s:.0f} |" for name, s in best.items()]
+    print("\n".join(lines))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"design": args.design, "ns_per_rhs": {k: 1e9 * v for k, v in best.items()},
+                                    "command": " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))},
+                                   indent=1) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
