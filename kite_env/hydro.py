@@ -608,9 +608,11 @@ def _surface_eval_many(coef, shape, envelope, span_m, a, b, v, r, d, out, clampe
 def rudder_angle_of_attack_t(delta, u_r, v_r, w_r, p, q, r, x_rud, y_rud, z_rud):
     """Rudder angle of attack from the local flow at the rudder, ``v_r + omega x r_rudder``.
 
-    ``alpha_rudder = delta - atan2(v_loc, u_loc)``; a vanishing ``u_loc`` is floored at 1e-6 m/s
-    so the angle stays within +-90 deg of the deflection.
+    ``alpha_rudder = delta + atan2(v_loc, u_loc)`` (DESIGN.md 5): a positive deflection and a flow
+    from starboard (``v_loc > 0``) both push the fin to port, so they add; this gives the fin its
+    weathercock (sideslip) and yaw-damping (yaw rate) moments. A vanishing or reversed ``u_loc``
+    is floored at 1e-6 m/s so the angle stays within +-90 deg of the deflection.
     """
     u_loc = u_r + q * z_rud - r * y_rud
     v_loc = v_r + r * x_rud - p * z_rud
-    return delta - math.atan2(v_loc, max(u_loc, 1e-6))
+    return delta + math.atan2(v_loc, max(u_loc, 1e-6))
