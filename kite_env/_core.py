@@ -87,12 +87,13 @@ def work_size(n_terms: int) -> int:
 
 
 # --- force blocks (DESIGN.md 5): small kernels that numba inlines into the right-hand side --------
-# Vectors travel as 3-tuples and the rotation body -> NED as a 9-tuple, row-major. LLVM inlines
-# every one of them into ``rhs`` (numba's IR-level ``inline="always"`` measured no faster and
-# compiles slower).
+# Vectors travel as 3-tuples and the rotation body -> NED as a 9-tuple, row-major. Numba inlines
+# them into ``rhs`` at its IR level: left to LLVM, the larger blocks stay calls that pass their
+# tuples through memory, 7 % slower per right-hand side (scripts/rhs_cost.py).
+_INLINE = {**_JIT, "inline": "always"}
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def body_to_ned(rot, a):
     """``R a``: a body-frame vector in NED."""
     return (rot[0] * a[0] + rot[1] * a[1] + rot[2] * a[2],
@@ -100,7 +101,7 @@ def body_to_ned(rot, a):
             rot[6] * a[0] + rot[7] * a[1] + rot[8] * a[2])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def ned_to_body(rot, a):
     """``R^T a``: an NED vector in the body frame."""
     return (rot[0] * a[0] + rot[3] * a[1] + rot[6] * a[2],
@@ -108,12 +109,12 @@ def ned_to_body(rot, a):
             rot[2] * a[0] + rot[5] * a[1] + rot[8] * a[2])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta, scratch):
     """Response-surface force and moment (body frame, at the mass centre) in the apparent flow
     ``v_r``: wind axes to body axes, moments moved from the table's reference point.
@@ -146,7 +147,7 @@ def hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta, scratch):
     return force, moment, alpha, beta, (c0, c1, c2, c3, c4, c5), clamped, rud_in
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def damping_moments(prm, speed, w):
     """Artificial roll and pitch damping ``qbar S b Clp (p b / 2V)`` (and ``c Cmq (q c / 2V)``), with
     V including the rotation so that it stays a damping (quadratic in the rate) in slack water."""
@@ -158,14 +159,14 @@ def damping_moments(prm, speed, w):
     return k * prm[P_B] * prm[P_B] * prm[P_CLP] * w[0], k * prm[P_C] * prm[P_C] * prm[P_CMQ] * w[1]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def gravity_force(prm, down_b):
     """Weight along NED +z, at the mass centre (no moment); ``down_b`` is NED z in body axes."""
     wg = prm[P_F_GRAV] * prm[P_MASS] * prm[P_G]
     return wg * down_b[0], wg * down_b[1], wg * down_b[2]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def buoyancy_loads(prm, down_b):
     """Buoyancy along NED -z at the centre of volume: force and moment about the mass centre."""
     wb = -prm[P_F_BUOY] * prm[P_RHO] * prm[P_G] * prm[P_VOL]
@@ -173,7 +174,7 @@ def buoyancy_loads(prm, down_b):
     return force, cross((prm[P_RB], prm[P_RB + 1], prm[P_RB + 2]), force)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def tether_loads(prm, rot, pos, p_dot, w, v_r):
     """Damped string from the swivel (origin) to the attachment point ``r_t``, with the drag of a
     straight tether lumped at the kite.
@@ -209,7 +210,7 @@ def tether_loads(prm, rot, pos, p_dot, w, v_r):
     return force, cross(r_t, force), tension, length, ldot
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def turbine_loads(prm, v_r, w):
     """Turbine in drag mode: thrust against the apparent flow at the hub, power capped at rated.
 
@@ -229,7 +230,7 @@ def turbine_loads(prm, v_r, w):
     return force, cross(r_hub, force), p_shaft, p_elec, hub_speed
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def added_mass_times(prm, k0, a, b):
     """Rows ``k0 .. k0+2`` of ``M_A`` times the 6-vector ``[a; b]``."""
     k = P_MA + 6 * k0
@@ -241,7 +242,16 @@ def added_mass_times(prm, k0, a, b):
             + prm[k + 15] * b[0] + prm[k + 16] * b[1] + prm[k + 17] * b[2])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
+def added_mass_linear(prm, k0, a):
+    """Rows ``k0 .. k0+2`` of ``M_A`` times ``[a; 0]``."""
+    k = P_MA + 6 * k0
+    return (prm[k] * a[0] + prm[k + 1] * a[1] + prm[k + 2] * a[2],
+            prm[k + 6] * a[0] + prm[k + 7] * a[1] + prm[k + 8] * a[2],
+            prm[k + 12] * a[0] + prm[k + 13] * a[1] + prm[k + 14] * a[2])
+
+
+@njit(**_INLINE)
 def inertial_terms(prm, v, w, v_r, a_c):
     """``-C_RB(nu) nu - C_A(nu_r) nu_r + M_A [a_c; 0]`` (force, moment), Kirchhoff's form of C_A
     with the Munk entries zeroed when the table carries the Munk moment."""
@@ -272,9 +282,8 @@ def inertial_terms(prm, v, w, v_r, a_c):
         g2 += -a1[0] * q
         g4 += -a1[2] * ur + a1[0] * wr
         g5 += a1[1] * ur - a1[0] * vr
-    zero = (0.0, 0.0, 0.0)
-    fa = added_mass_times(prm, 0, a_c, zero)
-    ma = added_mass_times(prm, 3, a_c, zero)
+    fa = added_mass_linear(prm, 0, a_c)
+    ma = added_mass_linear(prm, 3, a_c)
     return (g0 + fa[0], g1 + fa[1], g2 + fa[2]), (g3 + ma[0], g4 + ma[1], g5 + ma[2])
 
 
