@@ -27,6 +27,7 @@ from numba import njit, prange
 from kite_env.flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
 from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
+from kite_env.rotor import design_point, induction_for_power_t
 
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}   # no nnan/ninf: finiteness is checked
 _JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
@@ -55,7 +56,8 @@ P_ACT_TAU, P_ACT_RATE, P_ACT_MAX = 123, 124, 125     # rudder actuator
 P_H_MAX = 126         # longest substep, s (from the tether's axial period, or given)
 P_RATE_PER_SPEED = 127    # stiffest eigenvalue per unit apparent speed, 1/m (0: fixed substep)
 P_MARGIN = 128        # |lambda h| allowed to RK4
-P_SIZE = 129
+P_ETA_ROTOR = 129     # the rotor's efficiency on its actuator-disc C_P-C_T curve (kite_env.rotor)
+P_SIZE = 130
 
 FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
                "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP}
@@ -63,18 +65,18 @@ FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
 # --- loads (aux) layout ------------------------------------------------------------------------
 A_TENSION, A_LENGTH, A_LDOT = 0, 1, 2
 A_ALPHA, A_BETA, A_SPEED, A_QBAR = 3, 4, 5, 6
-A_POWER, A_POWER_SHAFT, A_HUB_SPEED = 7, 8, 9
-A_CLAMPED, A_RUDDER_INPUT = 10, 11
-A_VC = 12             # 3, flow at the kite, NED
-A_COEF = 15           # 6, the surface's coefficients
-A_HYDRO = 21          # 6 each: force (3) and moment (3), body frame
-A_TETHER = 27
-A_GRAV = 33
-A_BUOY = 39
-A_TURB = 45
-A_DAMP = 51
-A_INERTIAL = 57       # 6: -C_RB nu - C_A nu_r + M_A [a_c; 0]
-A_SIZE = 63
+A_POWER, A_POWER_SHAFT, A_HUB_SPEED, A_THRUST = 7, 8, 9, 10
+A_CLAMPED, A_RUDDER_INPUT = 11, 12
+A_VC = 13             # 3, flow at the kite, NED
+A_COEF = 16           # 6, the surface's coefficients
+A_HYDRO = 22          # 6 each: force (3) and moment (3), body frame
+A_TETHER = 28
+A_GRAV = 34
+A_BUOY = 40
+A_TURB = 46
+A_DAMP = 52
+A_INERTIAL = 58       # 6: -C_RB nu - C_A nu_r + M_A [a_c; 0]
+A_SIZE = 64
 LOAD_SOURCES = {"hydro": A_HYDRO, "tether": A_TETHER, "gravity": A_GRAV, "buoyancy": A_BUOY,
                 "turbine": A_TURB, "damping": A_DAMP}
 
@@ -212,22 +214,31 @@ def tether_loads(prm, rot, pos, p_dot, w, v_r):
 
 @njit(**_INLINE)
 def turbine_loads(prm, v_r, w):
-    """Turbine in drag mode: thrust against the apparent flow at the hub, power capped at rated.
+    """Turbine in drag mode: thrust ``1/2 rho A C_T V^2`` against the apparent flow at the hub and
+    shaft power ``1/2 rho A C_P V^3``; above rated the rotor sheds load along its actuator-disc
+    curve (:mod:`kite_env.rotor`) until the shaft power is ``P_rated / eta_gen``.
 
-    Returns ``(force, moment, shaft_power, electrical_power, hub_speed)``.
+    Returns ``(force, moment, thrust, shaft_power, electrical_power, hub_speed)``.
     """
     zero = (0.0, 0.0, 0.0)
     if prm[P_F_TURB] == 0.0 or prm[P_TAREA] <= 0.0:
-        return zero, zero, 0.0, 0.0, 0.0
+        return zero, zero, 0.0, 0.0, 0.0, 0.0
     r_hub = (prm[P_RTURB], prm[P_RTURB + 1], prm[P_RTURB + 2])
     spin = cross(w, r_hub)
     vh = (v_r[0] + spin[0], v_r[1] + spin[1], v_r[2] + spin[2])
     hub_speed = math.sqrt(vh[0] * vh[0] + vh[1] * vh[1] + vh[2] * vh[2])
-    kt = -0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CT] * hub_speed
-    force = (kt * vh[0], kt * vh[1], kt * vh[2])
-    p_shaft = 0.5 * prm[P_RHO] * prm[P_TAREA] * prm[P_CP] * hub_speed * hub_speed * hub_speed
-    p_elec = min(prm[P_ETA] * p_shaft, prm[P_PRATED])
-    return force, cross(r_hub, force), p_shaft, p_elec, hub_speed
+    disc = 0.5 * prm[P_RHO] * prm[P_TAREA] * hub_speed * hub_speed          # dynamic pressure x area
+    ct = prm[P_CT]
+    p_shaft = disc * hub_speed * prm[P_CP]
+    p_max = prm[P_PRATED] / prm[P_ETA]
+    if p_shaft > p_max:
+        a = induction_for_power_t(p_max / (disc * hub_speed * prm[P_ETA_ROTOR]))
+        ct = 4.0 * a * (1.0 - a)
+        p_shaft = p_max
+    thrust = disc * ct
+    k = -thrust / hub_speed if hub_speed > 0.0 else 0.0
+    force = (k * vh[0], k * vh[1], k * vh[2])
+    return force, cross(r_hub, force), thrust, p_shaft, prm[P_ETA] * p_shaft, hub_speed
 
 
 @njit(**_INLINE)
@@ -314,7 +325,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
     f_g = gravity_force(prm, down_b)
     f_b, m_b = buoyancy_loads(prm, down_b)
     f_t, m_t, tension, length, ldot = tether_loads(prm, rot, pos, p_dot, w, v_r)
-    f_u, m_u, p_shaft, p_elec, hub_speed = turbine_loads(prm, v_r, w)
+    f_u, m_u, thrust, p_shaft, p_elec, hub_speed = turbine_loads(prm, v_r, w)
     f_i, m_i = inertial_terms(prm, v, w, v_r, a_c)
 
     b0 = f_h[0] + f_g[0] + f_b[0] + f_t[0] + f_u[0] + f_i[0]
@@ -348,6 +359,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
         aux[A_POWER] = p_elec
         aux[A_POWER_SHAFT] = p_shaft
         aux[A_HUB_SPEED] = hub_speed
+        aux[A_THRUST] = thrust
         aux[A_CLAMPED] = 1.0 if clamped else 0.0
         aux[A_RUDDER_INPUT] = rud_in
         aux[A_VC] = vn
@@ -520,6 +532,8 @@ def pack_parameters(design, forces, h_max_s: float = math.inf, rate_per_speed: f
     prm[P_ETA] = tu.generator_efficiency
     prm[P_PRATED] = tu.rated_power_w
     prm[P_RTURB:P_RTURB + 3] = tu.position_m
+    if tu.disc_area_m2 > 0.0:
+        prm[P_ETA_ROTOR] = design_point(tu.thrust_coefficient, tu.power_coefficient)[1]
     for name, idx in FORCE_FLAGS.items():
         prm[idx] = 1.0 if name in forces else 0.0
     prm[P_ACT_TAU] = design.rudder.time_constant_s

@@ -60,7 +60,7 @@ OBS_HIGH = (_PI, 0.5 * _PI, 100.0, 100.0, 1.0, 1.0, 100.0, _PI, 0.5 * _PI, 10.0,
 
 # info written by the kernel, one row per kite, in this order
 INFO_KEYS = ("t_s", "power_w", "tension_n", "alpha", "beta", "speed_m_s", "depth_m", "height_m", "rudder_rad",
-             "flow_speed_m_s", "flow_direction_deg", "tether_twist_turns")
+             "flow_speed_m_s", "flow_direction_deg", "tether_twist_turns", "thrust_n", "shaft_power_w")
 I_CLAMPED = len(INFO_KEYS)     # the hydrodynamic envelope flag, kept as a float in the buffer
 I_SIZE = I_CLAMPED + 1
 
@@ -152,6 +152,8 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
     info[9] = flow_speed
     info[10] = math.degrees(math.atan2(fs, fc)) % 360.0
     info[11] = ks[KS_TWIST] / (2.0 * _PI)
+    info[12] = aux[_core.A_THRUST]
+    info[13] = aux[_core.A_POWER_SHAFT]
     info[I_CLAMPED] = aux[A_CLAMPED]
     return depth, height, v_ref, dist, course_err
 

@@ -274,6 +274,7 @@ def loads_dict(aux: np.ndarray, x: np.ndarray, water_depth_m: float) -> dict:
         "power_w": float(aux[c.A_POWER]),
         "shaft_power_w": float(aux[c.A_POWER_SHAFT]),
         "hub_speed_m_s": float(aux[c.A_HUB_SPEED]),
+        "thrust_n": float(aux[c.A_THRUST]),
         "hydro_envelope_exceeded": bool(aux[c.A_CLAMPED] != 0.0),
         "rudder_input": float(aux[c.A_RUDDER_INPUT]),
         "flow_ned": aux[c.A_VC:c.A_VC + 3].copy(),

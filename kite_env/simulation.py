@@ -26,6 +26,7 @@ SCALAR_LOADS = {
     "tension_n": _core.A_TENSION, "tether_length_m": _core.A_LENGTH, "tether_rate_m_s": _core.A_LDOT,
     "alpha": _core.A_ALPHA, "beta": _core.A_BETA, "speed": _core.A_SPEED, "qbar_pa": _core.A_QBAR,
     "power_w": _core.A_POWER, "shaft_power_w": _core.A_POWER_SHAFT, "hub_speed_m_s": _core.A_HUB_SPEED,
+    "thrust_n": _core.A_THRUST,
     "hydro_envelope_exceeded": _core.A_CLAMPED, "rudder_input": _core.A_RUDDER_INPUT,
 }
 

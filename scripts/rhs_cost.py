@@ -4,8 +4,9 @@
 
 The right-hand side is called in a compiled loop (no Python in between) at a crosswind-flight state
 (the kite at 10 m/s along its body x), its time advanced by 1 ms per call so that the flow is
-evaluated afresh; each configuration keeps the best of ``--repeats`` interleaved runs (the machine
-is shared: ratios within one run are what count). Configurations: a steady flow, a steady turbulent
+evaluated afresh. Each configuration is timed in process CPU time (time sliced away to other
+processes does not count) and keeps the best of ``--repeats`` interleaved runs; the machine is
+shared, so ratios within one run are what count. Configurations: a steady flow, a steady turbulent
 flow, and a sheared tidal turbulent flow; the difference between the steady and the turbulent rows
 is the turbulence's cost per call.
 """
@@ -58,9 +59,9 @@ def configuration(design: str, flow_kwargs: dict, calls: int):
     scratch = np.zeros(_core.work_size(hydro[0].shape[1]))[_core.W_RK4:]
 
     def run() -> float:
-        t = time.perf_counter()
+        t = time.process_time()
         _loop(calls, 1.0, x, 0.05, plant.prm, hydro, flow_arrays, xdot, aux, scratch)
-        return (time.perf_counter() - t) / calls
+        return (time.process_time() - t) / calls
 
     run()                       # compile and warm up
     return run

@@ -26,6 +26,25 @@ def surface_numpy(surface, alpha, beta, speed, yaw_rate, rudder) -> np.ndarray:
     return surface.coef @ w.ravel()
 
 
+def actuator_disc_reference(turbine, rho, hub_speed):
+    """Thrust, shaft and electrical power of the rotor by momentum theory, solved with numpy: the
+    design point's induction from ``C_T = 4 a (1 - a)``, its rotor efficiency from ``C_P``, and
+    above rated the induction on [0, a0] whose shaft power is rated / eta_gen."""
+    area = turbine.count * math.pi * turbine.diameter_m**2 / 4.0
+    ct0, cp0, eta = turbine.thrust_coefficient, turbine.power_coefficient, turbine.generator_efficiency
+    a0 = min(r.real for r in np.roots([4.0, -4.0, ct0]) if abs(r.imag) < 1e-12)
+    eta_rotor = cp0 / (4.0 * a0 * (1.0 - a0) ** 2)
+    half = 0.5 * rho * area
+    shaft = half * cp0 * hub_speed**3
+    if eta * shaft <= turbine.rated_power_w:
+        return half * ct0 * hub_speed**2, shaft, eta * shaft
+    shaft = turbine.rated_power_w / eta
+    g = shaft / (half * hub_speed**3 * eta_rotor)                  # 4 a (1 - a)^2 = g
+    roots = [r.real for r in np.roots([4.0, -8.0, 4.0, -g]) if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= a0]
+    a = min(roots)
+    return half * 4.0 * a * (1.0 - a) * hub_speed**2, shaft, eta * shaft
+
+
 def c_rb(m, inertia, nu):
     c = np.zeros((6, 6))
     c[0:3, 0:3] = m * skew(nu[3:6])
@@ -102,7 +121,7 @@ def reference_rhs(design, flow_velocity, flow_accel, t, x, delta, forces) -> np.
         tu = design.turbine
         v_hub = v_r + np.cross(w, tu.position_m)
         vh = np.linalg.norm(v_hub)
-        f = -0.5 * rho * tu.disc_area_m2 * tu.thrust_coefficient * vh * v_hub
+        f = -actuator_disc_reference(tu, rho, vh)[0] * v_hub / vh
         tau += np.concatenate([f, np.cross(tu.position_m, f)])
     ma = design.added_mass
     rhs6 = tau - c_rb(design.mass_kg, design.inertia_kg_m2, nu) @ nu \

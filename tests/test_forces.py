@@ -9,6 +9,7 @@ import pytest
 from kite_env import KitePlant, TidalFlow, load_design
 from kite_env.frames import euler_to_quaternion
 from kite_env.hydro import ResponseSurface, rudder_angle_of_attack_t
+from tests.reference_model import actuator_disc_reference
 
 # --- rudder angle of attack ----------------------------------------------------------------------
 
@@ -74,3 +75,94 @@ def test_fin_in_angle_of_attack_form_weathercocks_and_damps_yaw(fin_plant, delta
     assert n_r - n0 < 0.0                          # yaw damping
     # and the positive deflection itself gives a positive yaw moment (the sign chain of the README)
     assert yaw_moment(fin_plant, 0.0, 0.0, delta + 0.05)[0] > n0
+
+
+# --- turbine above rated power -------------------------------------------------------------------
+
+
+def turbine_state(hub_speed_target, r_hub):
+    """A level kite in still water, flying along body x with a yaw rate, whose hub sees the given
+    apparent speed."""
+    rate = 0.1
+    x = np.zeros(13)
+    x[8] = rate
+    x[5] = -100.0
+    x[9] = 1.0
+    spin = np.cross([0.0, 0.0, rate], r_hub)
+    # hub velocity (u + spin_x, spin_y, 0): choose u so that its norm is the target
+    x[0] = math.sqrt(hub_speed_target**2 - spin[1] ** 2) - spin[0]
+    return x
+
+
+@pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale"])
+@pytest.mark.parametrize("hub_speed", [4.0, 8.0, 12.0, 16.0, 24.0])
+def test_turbine_thrust_and_power_follow_the_actuator_disc(name, hub_speed):
+    design = load_design(name)
+    tu = design.turbine
+    plant = KitePlant(design, TidalFlow(speed=0.0, water_depth_m=200.0), forces=("turbine",))
+    x = turbine_state(hub_speed, tu.position_m)
+    loads = plant.loads(0.0, x, 0.0)
+    v_hub = x[0:3] + np.cross(x[6:9], tu.position_m)
+    assert np.linalg.norm(v_hub) == pytest.approx(hub_speed, rel=1e-12)
+    thrust, shaft, elec = actuator_disc_reference(tu, design.water_density_kg_m3, hub_speed)
+    assert loads["thrust_n"] == pytest.approx(thrust, rel=1e-9)
+    assert loads["shaft_power_w"] == pytest.approx(shaft, rel=1e-9)
+    assert loads["power_w"] == pytest.approx(elec, rel=1e-9)
+    f = loads["turbine"]["force_n"]
+    np.testing.assert_allclose(f, -thrust * v_hub / hub_speed, rtol=1e-9, atol=1e-9 * thrust)
+    np.testing.assert_allclose(loads["turbine"]["moment_nm"], np.cross(tu.position_m, f), rtol=1e-9,
+                               atol=1e-9 * thrust)
+    full_thrust = 0.5 * design.water_density_kg_m3 * tu.disc_area_m2 * tu.thrust_coefficient * hub_speed**2
+    if elec >= tu.rated_power_w * (1.0 - 1e-12):           # capped: the rotor has shed thrust
+        assert loads["thrust_n"] < full_thrust
+    else:
+        assert loads["thrust_n"] == pytest.approx(full_thrust, rel=1e-12)
+
+
+def test_turbine_sheds_load_continuously_through_rated():
+    """Thrust and power are continuous at the rated speed, and thrust falls beyond it."""
+    design = load_design("deep_green")
+    tu = design.turbine
+    plant = KitePlant(design, TidalFlow(speed=0.0, water_depth_m=200.0), forces=("turbine",))
+    rho = design.water_density_kg_m3
+    v_rated = (tu.rated_power_w / (tu.generator_efficiency * 0.5 * rho * tu.disc_area_m2
+                                   * tu.power_coefficient)) ** (1.0 / 3.0)
+    below = plant.loads(0.0, turbine_state(v_rated * (1 - 1e-7), tu.position_m), 0.0)
+    above = plant.loads(0.0, turbine_state(v_rated * (1 + 1e-7), tu.position_m), 0.0)
+    assert above["thrust_n"] == pytest.approx(below["thrust_n"], rel=1e-5)
+    assert above["power_w"] == pytest.approx(tu.rated_power_w, rel=1e-12)
+    thrusts = [plant.loads(0.0, turbine_state(v, tu.position_m), 0.0)["thrust_n"] for v in (1.5 * v_rated,
+                                                                                          3.0 * v_rated)]
+    assert thrusts[1] < thrusts[0] < below["thrust_n"] * 1.5**2
+
+
+@pytest.mark.parametrize("ct, cp, field", [(0.95, 0.4, "turbine.thrust_coefficient"),
+                                           (0.6, 0.55, "turbine.power_coefficient")])
+def test_an_impossible_rotor_is_refused(ct, cp, field):
+    design = load_design("deep_green", turbine={"thrust_coefficient": ct, "power_coefficient": cp})
+    with pytest.raises(ValueError, match=field):
+        KitePlant(design)
+
+
+def test_baseline_above_rated_power_keeps_thrust_and_power_consistent():
+    """The baseline flying deep_green in a 2.4 m/s flow spends most of its time capped: its mean
+    electrical power stays at or below rated, its shaft power at rated / eta_gen, and while capped
+    the rotor's thrust is below the full-C_T thrust at the same hub speed (the kite sheds load)."""
+    from agents import make_agent
+    from kite_env.benchmark import run_episode
+
+    design = load_design("deep_green")
+    tu = design.turbine
+    scenario = {"design": "deep_green", "flow": {"speed": 2.4, "direction_deg": 0.0, "turbulence_intensity": 0.05,
+                                                 "seed": 2}, "depth": 50.0, "duration_s": 30.0, "seed": 1}
+    flight = run_episode(make_agent("baseline", design="deep_green"), scenario, keep_trajectory=True)
+    loads = flight["trajectory"]["plant"].loads
+    power, shaft = loads["power_w"][1:], loads["shaft_power_w"][1:]
+    thrust, hub = loads["thrust_n"][1:], loads["hub_speed_m_s"][1:]
+    assert flight["duration_s"] >= 20.0
+    capped = power >= tu.rated_power_w * (1.0 - 1e-9)
+    assert capped.mean() > 0.3
+    assert power.mean() <= tu.rated_power_w
+    assert shaft.max() <= tu.rated_power_w / tu.generator_efficiency * 1.01
+    full_thrust = 0.5 * design.water_density_kg_m3 * tu.disc_area_m2 * tu.thrust_coefficient * hub**2
+    assert np.all(thrust[capped] < full_thrust[capped])
