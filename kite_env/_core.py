@@ -28,6 +28,7 @@ from kite_env.flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
 from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
 from kite_env.rotor import design_point, induction_for_power_t
+from kite_env.tether import drag_integral_t
 
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}   # no nnan/ninf: finiteness is checked
 _JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
@@ -177,9 +178,9 @@ def buoyancy_loads(prm, down_b):
 
 
 @njit(**_INLINE)
-def tether_loads(prm, rot, pos, p_dot, w, v_r):
+def tether_loads(prm, rot, pos, p_dot, w, v_c):
     """Damped string from the swivel (origin) to the attachment point ``r_t``, with the drag of a
-    straight tether lumped at the kite.
+    straight tether in the current ``v_c`` (NED) lumped at the kite (:mod:`kite_env.tether`).
 
     Returns ``(force, moment, tension, length, length_rate)``, force and moment in the body frame.
     """
@@ -190,24 +191,23 @@ def tether_loads(prm, rot, pos, p_dot, w, v_r):
     zero = (0.0, 0.0, 0.0)
     if prm[P_F_TETHER] == 0.0 or length <= 1e-9:
         return zero, zero, 0.0, length, 0.0
-    ex, ey, ez = anchor[0] / length, anchor[1] / length, anchor[2] / length
-    w_r = cross(w, r_t)
-    spin = body_to_ned(rot, w_r)
-    ldot = ex * (p_dot[0] + spin[0]) + ey * (p_dot[1] + spin[1]) + ez * (p_dot[2] + spin[2])
+    e = (anchor[0] / length, anchor[1] / length, anchor[2] / length)
+    spin = body_to_ned(rot, cross(w, r_t))
+    v_att = (p_dot[0] + spin[0], p_dot[1] + spin[1], p_dot[2] + spin[2])
+    ldot = e[0] * v_att[0] + e[1] * v_att[1] + e[2] * v_att[2]
     tension = 0.0
     if length >= prm[P_L0]:
         tension = max(prm[P_K] * (length - prm[P_L0]) + prm[P_CTETHER] * ldot, 0.0)
-    fx, fy, fz = -tension * ex, -tension * ey, -tension * ez
+    fx, fy, fz = -tension * e[0], -tension * e[1], -tension * e[2]
     if prm[P_CDD] > 0.0:
-        # drag of a straight tether lumped at the kite (1/4 rule): apparent velocity of the
-        # attachment point normal to the tether
-        rv = body_to_ned(rot, (v_r[0] + w_r[0], v_r[1] + w_r[1], v_r[2] + w_r[2]))
-        along = rv[0] * ex + rv[1] * ey + rv[2] * ez
-        nx, ny, nz = rv[0] - along * ex, rv[1] - along * ey, rv[2] - along * ez
-        kd = -0.125 * prm[P_RHO] * prm[P_CDD] * length * math.sqrt(nx * nx + ny * ny + nz * nz)
-        fx += kd * nx
-        fy += kd * ny
-        fz += kd * nz
+        along = e[0] * v_c[0] + e[1] * v_c[1] + e[2] * v_c[2]
+        b = (v_c[0] - along * e[0], v_c[1] - along * e[1], v_c[2] - along * e[2])
+        a = (v_att[0] - ldot * e[0], v_att[1] - ldot * e[1], v_att[2] - ldot * e[2])
+        ix, iy, iz = drag_integral_t(a, b)
+        kd = -0.5 * prm[P_RHO] * prm[P_CDD] * length
+        fx += kd * ix
+        fy += kd * iy
+        fz += kd * iz
     force = ned_to_body(rot, (fx, fy, fz))
     return force, cross(r_t, force), tension, length, ldot
 
@@ -324,7 +324,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
     down_b = (rot[6], rot[7], rot[8])
     f_g = gravity_force(prm, down_b)
     f_b, m_b = buoyancy_loads(prm, down_b)
-    f_t, m_t, tension, length, ldot = tether_loads(prm, rot, pos, p_dot, w, v_r)
+    f_t, m_t, tension, length, ldot = tether_loads(prm, rot, pos, p_dot, w, (vn, ve, vd))
     f_u, m_u, thrust, p_shaft, p_elec, hub_speed = turbine_loads(prm, v_r, w)
     f_i, m_i = inertial_terms(prm, v, w, v_r, a_c)
 

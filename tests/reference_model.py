@@ -45,6 +45,22 @@ def actuator_disc_reference(turbine, rho, hub_speed):
     return half * 4.0 * a * (1.0 - a) * hub_speed**2, shaft, eta * shaft
 
 
+def tether_drag_quadrature(a, b, nodes: int = 32, panels: int = 24) -> np.ndarray:
+    """``int_0^1 x |x a - b| (x a - b) dx`` by Gauss-Legendre quadrature, on panels graded
+    geometrically towards the point where ``|x a - b|`` is least (where the integrand has its kink)."""
+    aa = float(a @ a)
+    x_min = min(max(float(a @ b) / aa, 0.0), 1.0) if aa > 0 else 0.0
+    t, wt = np.polynomial.legendre.leggauss(nodes)
+    grade = np.concatenate([[0.0], np.geomspace(1e-12, 1.0, panels)])
+    edges = np.unique(np.concatenate([x_min - x_min * grade, x_min + (1.0 - x_min) * grade]))
+    total = np.zeros(3)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        x = 0.5 * (hi - lo) * t + 0.5 * (hi + lo)
+        v = x[:, None] * a - b
+        total += 0.5 * (hi - lo) * ((wt * x * np.linalg.norm(v, axis=1)) @ v)
+    return total
+
+
 def c_rb(m, inertia, nu):
     c = np.zeros((6, 6))
     c[0:3, 0:3] = m * skew(nu[3:6])
@@ -112,9 +128,10 @@ def reference_rhs(design, flow_velocity, flow_accel, t, x, delta, forces) -> np.
             if length >= te.length_m else 0.0
         f_ned = -tension * e
         if te.lumped_drag:
-            v_rel = rot @ (v_r + np.cross(w, r_t))
-            v_perp = v_rel - (v_rel @ e) * e
-            f_ned += -0.125 * rho * te.drag_coefficient * te.diameter_m * length * np.linalg.norm(v_perp) * v_perp
+            v_att = p_dot + rot @ np.cross(w, r_t)
+            normal = np.eye(3) - np.outer(e, e)
+            f_ned += -0.5 * rho * te.drag_coefficient * te.diameter_m * length * tether_drag_quadrature(
+                normal @ v_att, normal @ vc)
         f_b = rot.T @ f_ned
         tau += np.concatenate([f_b, np.cross(r_t, f_b)])
     if "turbine" in forces and design.turbine.disc_area_m2 > 0:

@@ -9,7 +9,8 @@ import pytest
 from kite_env import KitePlant, TidalFlow, load_design
 from kite_env.frames import euler_to_quaternion
 from kite_env.hydro import ResponseSurface, rudder_angle_of_attack_t
-from tests.reference_model import actuator_disc_reference
+from kite_env.tether import SERIES_BELOW, drag_integral_t
+from tests.reference_model import actuator_disc_reference, tether_drag_quadrature
 
 # --- rudder angle of attack ----------------------------------------------------------------------
 
@@ -166,3 +167,80 @@ def test_baseline_above_rated_power_keeps_thrust_and_power_consistent():
     assert shaft.max() <= tu.rated_power_w / tu.generator_efficiency * 1.01
     full_thrust = 0.5 * design.water_density_kg_m3 * tu.disc_area_m2 * tu.thrust_coefficient * hub**2
     assert np.all(thrust[capped] < full_thrust[capped])
+
+
+# --- tether drag ------------------------------------------------------------------------------------
+
+
+def drag_cases(rng):
+    """Pairs (a, b) normal to a random tether direction, over |a|/|b| from 1e-6 to 1e3 (both sides
+    of the closed form's switch to its series), with a and b parallel, antiparallel or skew."""
+    for ratio in (0.0, 1e-6, 1e-3, 2e-3, 5e-3, 1e-2, 0.3, 0.9, 1.0, 1.7, 10.0, 1e3):
+        for kind in ("skew", "parallel", "antiparallel"):
+            e = rng.normal(size=3)
+            e /= np.linalg.norm(e)
+            n1 = np.cross(e, rng.normal(size=3))
+            n1 /= np.linalg.norm(n1)
+            n2 = np.cross(e, n1)
+            b = rng.uniform(0.5, 3.0) * n1
+            if kind == "skew":
+                ang = rng.uniform(0.0, 2.0 * math.pi)
+                direction = math.cos(ang) * n1 + math.sin(ang) * n2
+            else:
+                direction = n1 if kind == "parallel" else -n1
+            yield ratio * np.linalg.norm(b) * direction, b
+
+
+def test_tether_drag_integral_matches_quadrature(rng):
+    checked = 0
+    for a, b in drag_cases(rng):
+        got = np.array(drag_integral_t((a[0], a[1], a[2]), (b[0], b[1], b[2])))
+        want = tether_drag_quadrature(a, b)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.linalg.norm(want))
+        checked += 1
+    assert checked == 36
+    assert SERIES_BELOW > 1e-6**2 and SERIES_BELOW < 5e-3**2        # the cases straddle the switch
+
+
+def test_tether_drag_limits_by_hand():
+    a, b = np.array([0.0, 3.0, -4.0]), np.array([0.0, 0.6, 0.8])
+    np.testing.assert_allclose(drag_integral_t((0.0, 3.0, -4.0), (0.0, 0.0, 0.0)), 5.0 * a / 4.0, rtol=1e-15)
+    np.testing.assert_allclose(drag_integral_t((0.0, 0.0, 0.0), (0.0, 0.6, 0.8)), -1.0 * b / 2.0, rtol=1e-15)
+    # a = 2 b, parallel: |x a - b| = |2x - 1| |b|, the integral by hand is |b| b (1/8)
+    np.testing.assert_allclose(drag_integral_t((0.0, 1.2, 1.6), (0.0, 0.6, 0.8)), b / 8.0, rtol=1e-12)
+    assert drag_integral_t((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)
+
+
+def tether_drag_of(plant, x, flow_ned):
+    """The tether's force normal to it (the drag; tension acts along it), NED, the kite's attachment
+    velocity normal to the tether, the current normal to it, and the tether's length."""
+    from kite_env.frames import rotation_matrix
+
+    rot = rotation_matrix(x[9:13] / np.linalg.norm(x[9:13]))
+    r_t = plant.design.tether.attachment_m
+    anchor = x[3:6] + rot @ r_t
+    e = anchor / np.linalg.norm(anchor)
+    normal = np.eye(3) - np.outer(e, e)
+    f = normal @ (rot @ plant.loads(0.0, x, 0.0)["tether"]["force_n"])
+    v_att = rot @ (x[0:3] + np.cross(x[6:9], r_t))
+    return f, normal @ v_att, normal @ flow_ned, float(np.linalg.norm(anchor))
+
+
+@pytest.mark.parametrize("flow_speed", [0.0, 1.8])
+def test_lumped_tether_drag_in_a_current(flow_speed, rng):
+    """The lumped drag is the moment-equivalent integral along the tether (by quadrature); in still
+    water it is the 1/4 rule ``-1/8 rho Cd d L |a| a``."""
+    flow = TidalFlow(speed=flow_speed, direction_deg=30.0, water_depth_m=200.0)
+    plant = KitePlant("deep_green", flow, forces=("tether",))
+    te = plant.design.tether
+    k = 0.5 * plant.design.water_density_kg_m3 * te.drag_coefficient * te.diameter_m
+    for _ in range(5):
+        x = plant.initial_state(200.0 - rng.uniform(0.3, 0.8) * plant.design.sphere_radius_m, speed_factor=4.0)
+        x[0:3] = rng.normal(0.0, 3.0, 3) + [8.0, 0.0, 0.0]
+        x[6:9] = rng.normal(0.0, 0.2, 3)
+        v_c = flow.velocity(0.0, x[3:6])
+        f, a, b, length = tether_drag_of(plant, x, v_c)
+        want = -k * length * tether_drag_quadrature(a, b)
+        np.testing.assert_allclose(f, want, rtol=0, atol=1e-9 * np.linalg.norm(want))
+        if flow_speed == 0.0:
+            np.testing.assert_allclose(f, -0.25 * k * length * np.linalg.norm(a) * a, rtol=1e-12)
