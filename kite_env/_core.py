@@ -13,8 +13,8 @@ entries of ``C_A`` driven by linear velocity and their transposes are zeroed (Fo
 which keeps ``C_A`` skew-symmetric. ``dv_c/dt`` is the flow's rate of change along the kite's path.
 
 Everything here is scalar arithmetic on flat arrays: the design's parameters in ``prm`` (layout
-``P_*``), the response surface as a dense tensor, the flow as a parameter row plus turbulence
-knots. Nothing is allocated per right-hand side; per-kite scratch comes from the caller.
+``P_*``), the response surface as a dense tensor, the flow as a parameter row plus its fixed-size
+turbulence modes. Nothing is allocated per right-hand side; per-kite scratch comes from the caller.
 """
 
 from __future__ import annotations
@@ -299,7 +299,7 @@ def inertial_terms(prm, v, w, v_r, a_c):
 
 
 @njit(**_JIT)
-def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xdot, aux, want_aux, scratch):
+def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xdot, aux, want_aux, scratch):
     """State derivative ``xdot`` (13) at ``(t, x)`` with rudder ``delta`` (rad); loads into ``aux``."""
     v = (x[0], x[1], x[2])
     pos = (x[3], x[4], x[5])
@@ -308,11 +308,12 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
     rot = rotation_t(x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn)
     p_dot = body_to_ned(rot, v)
 
-    # flow at the kite in body axes, its rate seen from the rotating body, the apparent flow
-    vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h = flow_eval_t(t, pos[2], row, knots, sv, st, sh)
-    hdot = -p_dot[2]
+    # flow at the kite in body axes, its rate along the path seen from the rotating body, the
+    # apparent flow
+    vn, ve, vd, an, ae, ad = flow_eval_t(t, pos[0], pos[1], pos[2], p_dot[0], p_dot[1], p_dot[2], row, modes,
+                                         sv, st, sh)
     c_b = ned_to_body(rot, (vn, ve, vd))
-    a_b = ned_to_body(rot, (vn_t + vn_h * hdot, ve_t + ve_h * hdot, vd_t + vd_h * hdot))
+    a_b = ned_to_body(rot, (an, ae, ad))
     wc = cross(w, c_b)
     a_c = (a_b[0] - wc[0], a_b[1] - wc[1], a_b[2] - wc[2])
     v_r = (v[0] - c_b[0], v[1] - c_b[1], v[2] - c_b[2])
@@ -384,7 +385,7 @@ def _put3(aux, k, force, moment):
 
 
 @njit(**_JIT)
-def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux, k1_ready):
+def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux, k1_ready):
     """One classical RK4 step of length ``h`` in place, quaternion renormalised afterwards.
 
     ``work[0:13]`` receives the first stage; with ``k1_ready`` it already holds ``rhs(t, x, delta)``
@@ -397,16 +398,16 @@ def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv,
     xs = work[52:65]
     sc = work[W_RK4:]
     if not k1_ready:
-        rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k1, aux, False, sc)
+        rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, k1, aux, False, sc)
     for i in range(13):
         xs[i] = x[i] + 0.5 * h * k1[i]
-    rhs(t + 0.5 * h, xs, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k2, aux, False, sc)
+    rhs(t + 0.5 * h, xs, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, k2, aux, False, sc)
     for i in range(13):
         xs[i] = x[i] + 0.5 * h * k2[i]
-    rhs(t + 0.5 * h, xs, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k3, aux, False, sc)
+    rhs(t + 0.5 * h, xs, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, k3, aux, False, sc)
     for i in range(13):
         xs[i] = x[i] + h * k3[i]
-    rhs(t + h, xs, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k4, aux, False, sc)
+    rhs(t + h, xs, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, k4, aux, False, sc)
     for i in range(13):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     n = math.sqrt(x[9] * x[9] + x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
@@ -415,10 +416,10 @@ def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv,
 
 
 @njit(**_JIT)
-def apparent_speed_t(t, x, row, knots, sv, st, sh):
+def apparent_speed_t(t, x, row, modes, sv, st, sh):
     qn = math.sqrt(x[9] * x[9] + x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_t(x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn)
-    vn, ve, vd, _, _, _, _, _, _ = flow_eval_t(t, x[5], row, knots, sv, st, sh)
+    vn, ve, vd, _, _, _ = flow_eval_t(t, x[3], x[4], x[5], 0.0, 0.0, 0.0, row, modes, sv, st, sh)
     ur = x[0] - (r00 * vn + r10 * ve + r20 * vd)
     vr = x[1] - (r01 * vn + r11 * ve + r21 * vd)
     wr = x[2] - (r02 * vn + r12 * ve + r22 * vd)
@@ -437,11 +438,11 @@ def substeps_t(dt, speed, prm):
 
 
 @njit(**_JIT)
-def plant_step_one(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux):
-    nsub = substeps_t(dt, apparent_speed_t(t, x, row, knots, sv, st, sh), prm)
+def plant_step_one(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux):
+    nsub = substeps_t(dt, apparent_speed_t(t, x, row, modes, sv, st, sh), prm)
     h = dt / nsub
     for s in range(nsub):
-        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux, False)
+        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux, False)
 
 
 @njit(**_JIT)
@@ -456,14 +457,14 @@ def actuator_t(delta, cmd, h, prm):
 
 
 @njit(**_JIT)
-def actuated_step_one(t, x, delta, cmd, dt, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux,
+def actuated_step_one(t, x, delta, cmd, dt, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux,
                       k1_ready):
-    return actuated_step_at(t, x, delta, cmd, dt, apparent_speed_t(t, x, row, knots, sv, st, sh), prm, hcoef,
-                            hshape, henv, hspan, row, knots, sv, st, sh, work, aux, k1_ready)
+    return actuated_step_at(t, x, delta, cmd, dt, apparent_speed_t(t, x, row, modes, sv, st, sh), prm, hcoef,
+                            hshape, henv, hspan, row, modes, sv, st, sh, work, aux, k1_ready)
 
 
 @njit(**_JIT)
-def actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work,
+def actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work,
                      aux, k1_ready):
     """Advance ``x`` by ``dt`` with the rudder following ``cmd`` through the actuator; returns the
     rudder. Sample and hold: over each substep the rudder stays where it was at the substep's start
@@ -474,25 +475,25 @@ def actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspa
     nsub = substeps_t(dt, speed, prm)
     h = dt / nsub
     for s in range(nsub):
-        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work, aux,
+        rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux,
                     k1_ready and s == 0)
         delta = actuator_t(delta, cmd, h, prm)
     return delta
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
-def plant_step_batch(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st, sh, work, aux):
+def plant_step_batch(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, work, aux):
     """Advance N kites (``x (N, 13)``, ``t (N,)``, ``delta (N,)``) by ``dt`` in parallel."""
     for i in prange(x.shape[0]):
-        plant_step_one(t[i], x[i], delta[i], dt, prm, hcoef, hshape, henv, hspan, rows[i], knots[i],
+        plant_step_one(t[i], x[i], delta[i], dt, prm, hcoef, hshape, henv, hspan, rows[i], modes[i],
                        sv, st, sh, work[i], aux[i])
 
 
 @njit(**_JIT)
-def rhs_batch(t, x, delta, prm, hcoef, hshape, henv, hspan, rows, knots, sv, st, sh, xdot, aux, work):
+def rhs_batch(t, x, delta, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, xdot, aux, work):
     """Derivatives and loads of N kites (serial; for evaluation and tests, not the hot loop)."""
     for i in range(x.shape[0]):
-        rhs(t[i], x[i], delta[i], prm, hcoef, hshape, henv, hspan, rows[i], knots[i], sv, st, sh,
+        rhs(t[i], x[i], delta[i], prm, hcoef, hshape, henv, hspan, rows[i], modes[i], sv, st, sh,
             xdot[i], aux[i], True, work[i, W_RK4:])
 
 

@@ -159,7 +159,7 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
 
 
 @njit(**_JIT)
-def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, work, aux, obs, info):
+def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
     """One control period of one kite. Returns ``(reward, end_code, truncated)``."""
     sv, st, sh = _SV, _ST, _SH
     n = work.shape[0]
@@ -173,7 +173,7 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
     delta0 = ks[KS_DELTA]
     # aux holds the loads at the current state (its apparent speed sets the substeps), work[0:13] its rhs
     delta = _core.actuated_step_at(t, x, delta0, action * prm[P_ACT_MAX], dt, aux[A_SPEED], prm, hcoef, hshape,
-                                   henv, hspan, row, knots, sv, st, sh, work, aux, True)
+                                   henv, hspan, row, modes, sv, st, sh, work, aux, True)
     end = END_NONE
     finite = True
     for i in range(13):
@@ -187,7 +187,7 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
     ks[KS_DELTA] = delta
     ks[KS_T] = t + dt
     ks[KS_STEP] += 1.0
-    _core.rhs(t + dt, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, k1, aux, True,
+    _core.rhs(t + dt, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, k1, aux, True,
               work[_core.W_RK4:])
     depth, height, v_ref, dist, course_err = observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, False)
 
@@ -225,42 +225,42 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, wo
 
 
 @njit(**_JIT)
-def env_step_single(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, work, aux, obs, info):
+def env_step_single(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
     """The single env's entry point: one kite, few arguments (each costs at the call)."""
-    return env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, work, aux, obs, info)
+    return env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info)
 
 
 @njit(**_JIT)
-def _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+def _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                rewards, ends, truncs):
     """Kite ``i`` of a batch: :func:`env_step_one` with its results written to the batch arrays."""
     rewards[i], ends[i], truncs[i] = env_step_one(actions[i], kites[i], prm, hcoef, hshape, henv, hspan, rows[i],
-                                                  knots[i], ep, work[i], aux[i], obs[i], info[i])
+                                                  modes[i], ep, work[i], aux[i], obs[i], info[i])
 
 
 @njit(**_JIT)
-def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                     rewards, ends, truncs):
     for i in range(kites.shape[0]):
-        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                    rewards, ends, truncs)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
-def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                       rewards, ends, truncs):
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
     for i in prange(kites.shape[0]):
-        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, knots, ep, work, aux, obs, info,
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                    rewards, ends, truncs)
 
 
 @njit(**_JIT)
-def env_observe_one(ks, prm, hcoef, hshape, henv, hspan, row, knots, ep, work, aux, obs, info):
+def env_observe_one(ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
     """Loads, observation and info of a kite just reset."""
     sv, st, sh = _SV, _ST, _SH
     x = ks[KS_X:KS_X + 13]
-    _core.rhs(ks[KS_T], x, ks[KS_DELTA], prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, work[0:13],
+    _core.rhs(ks[KS_T], x, ks[KS_DELTA], prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work[0:13],
               aux, True, work[_core.W_RK4:])
     observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, True)
 

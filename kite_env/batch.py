@@ -20,6 +20,7 @@ from kite_env.design import KiteDesign, load_design
 from kite_env.flow import FLOW_ROW_SIZE, TidalFlow
 from kite_env.path import FigureEight
 from kite_env.plant import KitePlant, initial_state
+from kite_env.turbulence import MODE_ROWS, N_MODES
 
 
 def default_config() -> dict[str, Any]:
@@ -174,7 +175,7 @@ class KiteBatch:
         self.kites = np.zeros((n, _envcore.KS_SIZE))
         self.kites[:, _envcore.KS_X + 9] = 1.0
         self.rows = np.zeros((n, FLOW_ROW_SIZE))
-        self.knots = np.zeros((n, 2, 3))
+        self.modes = np.zeros((n, MODE_ROWS, N_MODES))
         self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[1])))
         self.aux = np.zeros((n, _core.A_SIZE))
         self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
@@ -238,14 +239,9 @@ class KiteBatch:
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        row, knots, *_ = flow.arrays(self.episode_length_s + 2.0 * self.dt)
-        if knots.shape[0] > self.knots.shape[1]:
-            grown = np.zeros((self.n, knots.shape[0], 3))
-            grown[:, : self.knots.shape[1]] = self.knots
-            self.knots = grown
+        row, modes, *_ = flow.arrays()
         self.rows[i] = row
-        self.knots[i, : knots.shape[0]] = knots
-        self.knots[i, knots.shape[0]:] = 0.0
+        self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
         path = self.reference_path(flow.water_depth_m)
@@ -257,18 +253,18 @@ class KiteBatch:
         ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
         self.flows[i] = flow
         self.paths[i] = path
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
         kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
-        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.knots, self.ep, self.work, self.aux,
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, self.ep, self.work, self.aux,
                self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env._envcore.env_step_single` for kite 0, after the action."""
-        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.knots[0], self.ep, self.work[0],
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], self.ep, self.work[0],
                 self.aux[0], self.obs[0], self.info_buf[0])
 
     # --- information ----------------------------------------------------------------------------

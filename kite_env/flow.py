@@ -1,4 +1,4 @@
-"""Tidal flow: speed and direction in time, shear with height, turbulence (DESIGN.md section 7).
+"""Tidal flow: speed and direction in time, shear with height, frozen turbulence (DESIGN.md section 7).
 
 ``v_c(t, p)`` in NED is a pure function of time and place given the seed, so RK4 stages, replays
 and the vector env agree:
@@ -10,13 +10,23 @@ and the vector env agree:
 * shear with height ``h`` above the seabed (z = 0; the surface is z = -water_depth_m), a power
   law ``(h / h_ref)^shear_exponent`` with ``h_ref`` the surface by default, so ``speed`` is the
   surface speed; ``h`` is held within [0.5 m, water depth];
-* turbulence: three Ornstein-Uhlenbeck components with integral time scale
-  ``turbulence_time_s``, standard deviations ``turbulence_intensity * |mean speed|`` times 1,
-  0.75, 0.56 (longitudinal, lateral, vertical; ratios measured in tidal channels), sampled
-  exactly on knots 1/4 of the time scale apart (at most 1 s) from the seeded generator and
-  interpolated linearly; spatially uniform (frozen over the kite's figure eight).
+* turbulence, a frozen field advected by the mean flow (Taylor's hypothesis): ``u'(t, p) =
+  sigma(t, h) M(t, h) g(p - X(t, h))`` with ``g`` the unit random-mode field of
+  :mod:`kite_env.turbulence` (von Karman spectrum, integral length ``turbulence_length_m``),
+  ``sigma = turbulence_intensity x |U(t, h)|`` and ``M`` the anisotropy 1 : 0.75 : 0.56
+  (longitudinal, lateral, vertical; ratios measured in tidal channels) along the local mean
+  direction. ``U(t, h)`` is the local mean flow (tide, shear or site) and ``X(t, h) = int_0^t
+  U(tau, h) dtau`` the water's displacement at that height, in closed form: for the tide
+  ``X = f(h) (e_flood int s+ + e_ebb int s-)`` (the positive and negative parts of the sinusoid
+  integrated piecewise between its zero crossings), for a site table the exact integral of its
+  piecewise-linear time series (from the table's first time). A shear profile therefore shears the
+  frozen field over time, as a mean shear does to real eddies. The field's length is fixed when
+  the flow is built: ``turbulence_length_m``, by default ``turbulence_time_s`` times the flow's RMS
+  speed (the tide's ``sqrt(speed^2 + amplitude^2 / 2)``, or a site table's RMS), so a fixed
+  observer sees the integral time scale ``L / |U|`` shorten as the tide runs faster.
 
-The same compiled kernel :func:`flow_eval_t` serves :meth:`TidalFlow.velocity` and the plant.
+The same compiled kernel :func:`flow_eval_t` serves :class:`TidalFlow` and the plant; it returns
+the flow and its rate along a path, ``dv/dt + (p_dot . grad) v``, which the added mass needs.
 """
 
 from __future__ import annotations
@@ -28,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_array, check_number
+from kite_env.turbulence import draw_modes, empty_modes, mode_sum_t
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -35,32 +46,15 @@ _JIT = {"cache": True, "nogil": True}
 F_MEAN, F_AMP, F_OMEGA, F_PHASE = 0, 1, 2, 3
 F_FLOOD_C, F_FLOOD_S, F_EBB_C, F_EBB_S = 4, 5, 6, 7
 F_SHEAR, F_HREF, F_DEPTH, F_TI = 8, 9, 10, 11
-F_KNOT_DT, F_KNOT_N, F_SITE = 12, 13, 14
-FLOW_ROW_SIZE = 15
+F_SITE = 12
+# the tide's |s| integral (for the advection): phases of its up and down zero crossings, the
+# integrals over a positive half and a whole period (in phase), its value at t = 0; 0 crossings -> -1
+F_TIDE_UP, F_TIDE_DOWN, F_TIDE_POS, F_TIDE_PERIOD, F_TIDE_AT_0 = 13, 14, 15, 16, 17
+F_TIDE_COS0 = 18      # cos(phase)
+FLOW_ROW_SIZE = 19
 
 TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
-
-
-@njit(**_JIT)
-def _knot_interp(knots, n_knots, dt_knot, t):
-    """Unit OU sample (3 components) and its time derivative, linear between knots."""
-    if n_knots < 2:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    u = t / dt_knot
-    if u < 0.0:
-        u = 0.0
-    i = int(u)
-    if i > n_knots - 2:
-        i = n_knots - 2
-    f = u - i
-    if f > 1.0:
-        f = 1.0
-    a0 = knots[i, 0] + f * (knots[i + 1, 0] - knots[i, 0])
-    a1 = knots[i, 1] + f * (knots[i + 1, 1] - knots[i, 1])
-    a2 = knots[i, 2] + f * (knots[i + 1, 2] - knots[i, 2])
-    return (a0, a1, a2, (knots[i + 1, 0] - knots[i, 0]) / dt_knot,
-            (knots[i + 1, 1] - knots[i, 1]) / dt_knot, (knots[i + 1, 2] - knots[i, 2]) / dt_knot)
 
 
 @njit(**_JIT)
@@ -97,8 +91,9 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     """The mean (not turbulent) flow at time ``t`` and depth coordinate ``z`` with its rates.
 
     Returns ``(vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h,
-    es_h)``: north and east velocity and their derivatives in time and in height ``h = -z`` above
-    the seabed, the speed and the unit direction (ec, es) with their derivatives.
+    es_h, h, shear, dshear)``: north and east velocity and their derivatives in time and in height
+    ``h = -z`` above the seabed, the speed and the unit direction (ec, es) with their derivatives,
+    the height held within [MIN_HEIGHT_M, depth], the shear factor and its derivative in height.
     """
     depth = row[F_DEPTH]
     h = -z
@@ -132,9 +127,12 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
             speed_t = 0.0
             speed_h = 0.0
     else:                                           # the direction is fixed between the tides
-        ph = row[F_OMEGA] * t + row[F_PHASE]
-        s = row[F_MEAN] + row[F_AMP] * math.sin(ph)
-        s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
+        s = row[F_MEAN]
+        s_t = 0.0
+        if row[F_AMP] != 0.0:
+            ph = row[F_OMEGA] * t + row[F_PHASE]
+            s += row[F_AMP] * math.sin(ph)
+            s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
         if s >= 0.0:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
         else:
@@ -146,61 +144,140 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
         vn, ve = speed * ec, speed * es
         vn_t, ve_t = speed_t * ec, speed_t * es
         vn_h, ve_h = speed_h * ec, speed_h * es
-    return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h
+    return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h, h, shear, dshear
 
 
 @njit(**_JIT)
-def flow_eval_t(t, z, row, knots, site_v, site_t, site_h):
-    """Flow velocity (NED) at time ``t`` and depth coordinate ``z``, with its partial derivatives.
+def _site_advection(site_v, site_t, site_h, k, t, h):
+    """Displacement (north, east) of the water at height ``h`` since the first time of site table
+    ``k``: the exact integral of its bilinear velocity (held constant outside the table's times),
+    and the displacement's derivative in height."""
+    nt = site_t.shape[1]
+    nh = site_h.shape[1]
+    j = 0
+    while j < nh - 2 and site_h[k, j + 1] <= h:
+        j += 1
+    dh = site_h[k, j + 1] - site_h[k, j]
+    fh = min(max((h - site_h[k, j]) / dh, 0.0), 1.0)
+    in_h = 1.0 if site_h[k, 0] < h < site_h[k, nh - 1] else 0.0
+    n0 = e0 = n1 = e1 = 0.0                  # displacement at heights j and j + 1
+    i = 0
+    if t > site_t[k, 0]:
+        while i < nt - 1 and site_t[k, i + 1] <= t:
+            d = 0.5 * (site_t[k, i + 1] - site_t[k, i])
+            n0 += d * (site_v[k, i, j, 0] + site_v[k, i + 1, j, 0])
+            e0 += d * (site_v[k, i, j, 1] + site_v[k, i + 1, j, 1])
+            n1 += d * (site_v[k, i, j + 1, 0] + site_v[k, i + 1, j + 1, 0])
+            e1 += d * (site_v[k, i, j + 1, 1] + site_v[k, i + 1, j + 1, 1])
+            i += 1
+    tau = t - site_t[k, i]
+    if 0.0 < tau and i < nt - 1:              # inside segment i: linear velocity, quadratic displacement
+        g = 0.5 * tau * tau / (site_t[k, i + 1] - site_t[k, i])
+        n0 += tau * site_v[k, i, j, 0] + g * (site_v[k, i + 1, j, 0] - site_v[k, i, j, 0])
+        e0 += tau * site_v[k, i, j, 1] + g * (site_v[k, i + 1, j, 1] - site_v[k, i, j, 1])
+        n1 += tau * site_v[k, i, j + 1, 0] + g * (site_v[k, i + 1, j + 1, 0] - site_v[k, i, j + 1, 0])
+        e1 += tau * site_v[k, i, j + 1, 1] + g * (site_v[k, i + 1, j + 1, 1] - site_v[k, i, j + 1, 1])
+    else:                                     # before the first or after the last time: held velocity
+        n0 += tau * site_v[k, i, j, 0]
+        e0 += tau * site_v[k, i, j, 1]
+        n1 += tau * site_v[k, i, j + 1, 0]
+        e1 += tau * site_v[k, i, j + 1, 1]
+    return ((1.0 - fh) * n0 + fh * n1, (1.0 - fh) * e0 + fh * e1,
+            in_h * (n1 - n0) / dh, in_h * (e1 - e0) / dh)
 
-    Returns ``(vn, ve, vd, dvn/dt, dve/dt, dvd/dt, dvn/dh, dve/dh, dvd/dh)`` where ``h = -z`` is
-    the height above the seabed.
+
+@njit(**_JIT)
+def _abs_tide_integral(theta, row):
+    """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP`` to ``theta`` (a tide whose
+    speed changes sign): whole periods, then the positive part and the negative part."""
+    m, amp = row[F_MEAN], row[F_AMP]
+    up, down = row[F_TIDE_UP], row[F_TIDE_DOWN]
+    turns = math.floor((theta - up) / (2.0 * math.pi))
+    r = theta - up - 2.0 * math.pi * turns
+    if r <= down - up:
+        part = m * r - amp * (math.cos(theta) - math.cos(up))
+    else:
+        part = row[F_TIDE_POS] - (m * (up + r - down) - amp * (math.cos(theta) - math.cos(down)))
+    return turns * row[F_TIDE_PERIOD] + part
+
+
+@njit(**_JIT)
+def tide_advection_t(t, row):
+    """``(int_0^t s+ dt, int_0^t s- dt)``: the water's travel towards the flood and towards the ebb
+    direction since t = 0, per unit shear factor (``s+``, ``s-`` the positive and negative parts
+    of the tidal speed)."""
+    m, amp, omega = row[F_MEAN], row[F_AMP], row[F_OMEGA]
+    signed = m * t
+    if amp != 0.0:
+        signed -= amp / omega * (math.cos(omega * t + row[F_PHASE]) - row[F_TIDE_COS0])
+    if row[F_TIDE_PERIOD] < 0.0:                   # the speed keeps its sign
+        travel = signed if m >= 0.0 else -signed
+    else:
+        travel = (_abs_tide_integral(omega * t + row[F_PHASE], row) - row[F_TIDE_AT_0]) / omega
+    return 0.5 * (travel + signed), 0.5 * (travel - signed)
+
+
+@njit(**_JIT)
+def _advection(t, h, shear, dshear, row, site_v, site_t, site_h):
+    """:func:`advection_t` at the held height ``h`` with the shear factor and its derivative."""
+    if int(row[F_SITE]) >= 0:
+        return _site_advection(site_v, site_t, site_h, int(row[F_SITE]), t, h)
+    flood, ebb = tide_advection_t(t, row)
+    xn = flood * row[F_FLOOD_C] + ebb * row[F_EBB_C]
+    xe = flood * row[F_FLOOD_S] + ebb * row[F_EBB_S]
+    return shear * xn, shear * xe, dshear * xn, dshear * xe
+
+
+@njit(**_JIT)
+def advection_t(t, z, row, site_v, site_t, site_h):
+    """The water's displacement ``X(t, h)`` (north, east) at depth coordinate ``z`` since t = 0 (a
+    site table: since its first time), and its derivative in height ``h = -z``."""
+    m = mean_flow_t(t, z, row, site_v, site_t, site_h)
+    return _advection(t, m[15], m[16], m[17], row, site_v, site_t, site_h)
+
+
+@njit(**_JIT)
+def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h):
+    """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
+    path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``.
+
+    Returns ``(vn, ve, vd, an, ae, ad)``.
     """
     (vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h,
-     ec, es, ec_t, es_t, ec_h, es_h) = mean_flow_t(t, z, row, site_v, site_t, site_h)
+     ec, es, ec_t, es_t, ec_h, es_h, h, shear, dshear) = mean_flow_t(t, pd, row, site_v, site_t, site_h)
+    hdot = -vel_d
+    an = vn_t + vn_h * hdot
+    ae = ve_t + ve_h * hdot
     vd = 0.0
-    vd_t = 0.0
-    vd_h = 0.0
+    ad = 0.0
     ti = row[F_TI]
     if ti > 0.0:
-        a0, a1, a2, a0t, a1t, a2t = _knot_interp(knots, int(row[F_KNOT_N]), row[F_KNOT_DT], t)
-        # longitudinal along the local mean direction, lateral 90 deg to its right, vertical down
+        xn, xe, xn_h, xe_h = _advection(t, h, shear, dshear, row, site_v, site_t, site_h)
+        # the frozen coordinates and their rate along the path: p_dot - U - X_h h_dot
+        gn, ge, gd, hn, he, hd = mode_sum_t(modes, pn - xn, pe - xe, pd, vel_n - vn - xn_h * hdot,
+                                            vel_e - ve - xe_h * hdot, vel_d)
+        # anisotropy along the local mean direction (longitudinal, lateral to its right, down)
+        ecd = ec_t + ec_h * hdot
+        esd = es_t + es_h * hdot
+        lon = TURBULENCE_RATIOS[0] * (ec * gn + es * ge)
+        lat = TURBULENCE_RATIOS[1] * (-es * gn + ec * ge)
+        lon_d = TURBULENCE_RATIOS[0] * (ecd * gn + esd * ge + ec * hn + es * he)
+        lat_d = TURBULENCE_RATIOS[1] * (-esd * gn + ecd * ge - es * hn + ec * he)
+        tn = ec * lon - es * lat
+        te = es * lon + ec * lat
+        td = TURBULENCE_RATIOS[2] * gd
+        tn_d = ecd * lon + ec * lon_d - esd * lat - es * lat_d
+        te_d = esd * lon + es * lon_d + ecd * lat + ec * lat_d
+        td_d = TURBULENCE_RATIOS[2] * hd
         sig = ti * speed
-        sig_t = ti * speed_t
-        sig_h = ti * speed_h
-        l0 = TURBULENCE_RATIOS[0]
-        l1 = TURBULENCE_RATIOS[1]
-        l2 = TURBULENCE_RATIOS[2]
-        tn = l0 * a0 * ec - l1 * a1 * es
-        te = l0 * a0 * es + l1 * a1 * ec
-        tn_t = l0 * (a0t * ec + a0 * ec_t) - l1 * (a1t * es + a1 * es_t)
-        te_t = l0 * (a0t * es + a0 * es_t) + l1 * (a1t * ec + a1 * ec_t)
-        tn_h = l0 * a0 * ec_h - l1 * a1 * es_h
-        te_h = l0 * a0 * es_h + l1 * a1 * ec_h
+        sig_d = ti * (speed_t + speed_h * hdot)
         vn += sig * tn
         ve += sig * te
-        vd += sig * l2 * a2
-        vn_t += sig_t * tn + sig * tn_t
-        ve_t += sig_t * te + sig * te_t
-        vd_t += sig_t * l2 * a2 + sig * l2 * a2t
-        vn_h += sig_h * tn + sig * tn_h
-        ve_h += sig_h * te + sig * te_h
-        vd_h += sig_h * l2 * a2
-    return vn, ve, vd, vn_t, ve_t, vd_t, vn_h, ve_h, vd_h
-
-
-@njit(**_JIT)
-def _ou_recursion(noise, a, start, continued):
-    """Exact Ornstein-Uhlenbeck samples of unit variance from unit normals: ``x_k = a x_{k-1} +
-    sqrt(1 - a^2) n_k``, starting from ``start`` when continuing a series, else from ``n_0``."""
-    out = np.empty_like(noise)
-    b = math.sqrt(1.0 - a * a)
-    for j in range(noise.shape[1]):
-        out[0, j] = a * start[j] + b * noise[0, j] if continued else noise[0, j]
-    for i in range(1, noise.shape[0]):
-        for j in range(noise.shape[1]):
-            out[i, j] = a * out[i - 1, j] + b * noise[i, j]
-    return out
+        vd += sig * td
+        an += sig_d * tn + sig * tn_d
+        ae += sig_d * te + sig * te_d
+        ad += sig_d * td + sig * td_d
+    return vn, ve, vd, an, ae, ad
 
 
 @dataclass(frozen=True)
@@ -247,19 +324,21 @@ class TidalFlow:
     ``direction_deg`` flood direction (towards, 0 = north, 90 = east); ``ebb_direction_deg`` (default
     the opposite of the flood); ``amplitude`` tidal amplitude, m/s; ``period_s`` tidal period (M2
     44 714 s); ``phase_deg``; ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
-    ``shear_reference_height_m`` (default the surface); ``turbulence_intensity`` (0..0.5);
-    ``turbulence_time_s`` integral time scale; ``seed`` of the turbulence; ``water_depth_m``;
-    ``site`` a :class:`SiteTable` replacing speed, direction and tide.
+    ``shear_reference_height_m`` (default the surface); ``turbulence_intensity`` (0..0.5) of the
+    longitudinal component, a fraction of the local mean speed; ``turbulence_length_m`` the
+    field's longitudinal integral length (default ``turbulence_time_s`` times the flow's RMS
+    speed, at least ``MIN_LENGTH_M``); ``turbulence_time_s`` the integral time scale that sets that
+    default; ``seed`` of the turbulence's modes; ``water_depth_m``; ``site`` a :class:`SiteTable`
+    replacing speed, direction and tide.
     """
 
-    KNOT_FRACTION = 0.25        # knot spacing as a fraction of the turbulence time scale
-    MAX_KNOT_DT_S = 1.0
-    CHUNK_KNOTS = 512
+    MIN_LENGTH_M = 0.1
 
     def __init__(self, speed: float = 1.6, direction_deg: float = 0.0, ebb_direction_deg: float | None = None,
                  amplitude: float = 0.0, period_s: float = 44714.0, phase_deg: float = 0.0,
                  shear_exponent: float = 0.0, shear_reference_height_m: float | None = None,
-                 turbulence_intensity: float = 0.0, turbulence_time_s: float = 10.0, seed: int | None = 0,
+                 turbulence_intensity: float = 0.0, turbulence_time_s: float = 10.0,
+                 turbulence_length_m: float | None = None, seed: int | None = 0,
                  water_depth_m: float = 100.0, site: SiteTable | None = None):
         self.speed = check_number("flow.speed", speed, -5.0, 5.0)
         self.direction_deg = check_number("flow.direction_deg", direction_deg, -360.0, 720.0)
@@ -276,14 +355,23 @@ class TidalFlow:
         self.turbulence_time_s = check_number("flow.turbulence_time_s", turbulence_time_s, 0.1, 3600.0)
         self.seed = seed
         self.site = site
-        self._knots = np.zeros((0, 3))
-        self._rng = np.random.default_rng(seed)
-        self._row = self._make_row()
         if site is not None:
             grid = site.velocity_grid()
             self._site = (grid[None], np.asarray(site.time_s, float)[None], np.asarray(site.height_m, float)[None])
+            rms_speed = float(np.sqrt(np.mean(np.asarray(site.speed_m_s, float) ** 2)))
         else:
             self._site = empty_site_arrays()
+            rms_speed = math.sqrt(self.speed**2 + 0.5 * self.amplitude**2)
+        if turbulence_length_m is None:
+            turbulence_length_m = max(self.turbulence_time_s * rms_speed, self.MIN_LENGTH_M)
+        self.turbulence_length_m = check_number("flow.turbulence_length_m", turbulence_length_m,
+                                                self.MIN_LENGTH_M, 1e4)
+        self._row = self._make_row()
+        if self.turbulence_intensity > 0.0:
+            self._modes = draw_modes(np.random.default_rng(seed), self.turbulence_length_m)
+        else:
+            self._modes = empty_modes()
+        self._modes.setflags(write=False)
 
     @classmethod
     def from_config(cls, cfg: dict | None = None, **overrides) -> TidalFlow:
@@ -296,14 +384,11 @@ class TidalFlow:
         except TypeError as e:
             raise ValueError(f"flow: {e}") from None
 
-    @property
-    def knot_dt_s(self) -> float:
-        return min(self.KNOT_FRACTION * self.turbulence_time_s, self.MAX_KNOT_DT_S)
-
     def _make_row(self) -> np.ndarray:
         row = np.zeros(FLOW_ROW_SIZE)
-        row[F_MEAN] = self.speed
-        row[F_AMP] = self.amplitude
+        m, amp = self.speed, self.amplitude
+        row[F_MEAN] = m
+        row[F_AMP] = amp
         row[F_OMEGA] = 2.0 * math.pi / self.period_s
         row[F_PHASE] = math.radians(self.phase_deg)
         fl, eb = math.radians(self.direction_deg), math.radians(self.ebb_direction_deg)
@@ -313,37 +398,53 @@ class TidalFlow:
         row[F_HREF] = self.shear_reference_height_m
         row[F_DEPTH] = self.water_depth_m
         row[F_TI] = self.turbulence_intensity
-        row[F_KNOT_DT] = self.knot_dt_s
         row[F_SITE] = 0.0 if self.site is not None else -1.0
+        if amp > abs(m):
+            # zero crossings of m + A sin(th): up at asin(-m/A), down at pi minus it
+            up = math.asin(-m / amp)
+            row[F_TIDE_UP], row[F_TIDE_DOWN] = up, math.pi - up
+            row[F_TIDE_POS] = m * (math.pi - 2.0 * up) + 2.0 * amp * math.cos(up)
+            row[F_TIDE_PERIOD] = 4.0 * amp * math.cos(up) - 4.0 * m * up
+            row[F_TIDE_AT_0] = _abs_tide_integral(row[F_PHASE], row)
+        else:
+            row[F_TIDE_PERIOD] = -1.0
+        row[F_TIDE_COS0] = math.cos(row[F_PHASE])
         return row
 
-    def ensure_horizon(self, t_max: float) -> None:
-        """Generate turbulence knots covering [0, t_max] (extends, never redraws)."""
-        if self.turbulence_intensity <= 0.0:
-            return
-        needed = int(math.ceil(t_max / self.knot_dt_s)) + 2
-        while self._knots.shape[0] < needed:
-            # the first chunk covers the horizon asked for; later ones extend it in fixed chunks
-            n = needed if self._knots.shape[0] == 0 else self.CHUNK_KNOTS
-            self._knots = np.concatenate([self._knots, self._ou_chunk(n)])
-        self._row[F_KNOT_N] = self._knots.shape[0]
+    def arrays(self):
+        """``(row, modes, site_v, site_t, site_h)`` for the compiled plant (fixed-size arrays)."""
+        return (self._row, self._modes) + self._site
 
-    def _ou_chunk(self, n: int) -> np.ndarray:
-        a = math.exp(-self.knot_dt_s / self.turbulence_time_s)
-        noise = self._rng.standard_normal((n, 3))
-        start = self._knots[-1] if self._knots.shape[0] else np.zeros(3)
-        return _ou_recursion(noise, a, start, self._knots.shape[0] > 0)
+    @property
+    def modes(self) -> np.ndarray:
+        """The turbulence's modes, ``(MODE_ROWS, N_MODES)``: rows ``k_north, k_east, k_down`` (rad/m),
+        ``phase`` (rad), ``a_north, a_east, a_down`` (unit field; read-only)."""
+        return self._modes
 
-    def arrays(self, t_max: float):
-        """``(row, knots, site_v, site_t, site_h)`` for the compiled plant, valid up to ``t_max``."""
-        self.ensure_horizon(t_max)
-        knots = self._knots if self._knots.shape[0] else np.zeros((1, 3))
-        return (self._row, knots) + self._site
+    def _eval(self, t, p_ned, p_dot_ned):
+        p = np.asarray(p_ned, dtype=float)
+        v = np.asarray(p_dot_ned, dtype=float)
+        return flow_eval_t(float(t), p[0], p[1], p[2], v[0], v[1], v[2], *self.arrays())
 
     def velocity(self, t: float, p_ned) -> np.ndarray:
         """Flow velocity (NED, m/s) at time ``t`` (s) and NED position ``p_ned`` (m)."""
-        row, knots, sv, st, sh = self.arrays(float(t) + self.knot_dt_s)
-        return np.array(flow_eval_t(float(t), float(np.asarray(p_ned)[2]), row, knots, sv, st, sh)[:3])
+        return np.array(self._eval(t, p_ned, (0.0, 0.0, 0.0))[:3])
+
+    def rate(self, t: float, p_ned, p_dot_ned) -> np.ndarray:
+        """Rate of change of the flow (NED, m/s^2) seen along a path through ``p_ned`` at velocity
+        ``p_dot_ned``: ``dv/dt + (p_dot . grad) v``."""
+        return np.array(self._eval(t, p_ned, p_dot_ned)[3:])
+
+    def mean_velocity(self, t: float, p_ned) -> np.ndarray:
+        """The mean flow (NED, m/s; no turbulence) at time ``t`` and position ``p_ned``."""
+        m = mean_flow_t(float(t), float(np.asarray(p_ned)[2]), self._row, *self._site)
+        return np.array([m[0], m[1], 0.0])
+
+    def advection_m(self, t: float, p_ned) -> np.ndarray:
+        """The water's displacement (NED, m) at the height of ``p_ned`` since t = 0 (a site table:
+        since its first time): the frozen field at ``p`` and ``t`` is the one at ``p - X`` at the start."""
+        x = advection_t(float(t), float(np.asarray(p_ned)[2]), self._row, *self._site)
+        return np.array([x[0], x[1], 0.0])
 
     def mean_direction_rad(self, t: float = 0.0) -> float:
         """Direction the mean flow (no turbulence) flows towards at time ``t`` (rad)."""
@@ -353,7 +454,8 @@ class TidalFlow:
     def __repr__(self) -> str:
         return (f"TidalFlow(speed={self.speed}, direction_deg={self.direction_deg}, amplitude={self.amplitude}, "
                 f"shear_exponent={self.shear_exponent}, turbulence_intensity={self.turbulence_intensity}, "
-                f"water_depth_m={self.water_depth_m}, site={'yes' if self.site else None})")
+                f"turbulence_length_m={self.turbulence_length_m:.3g}, water_depth_m={self.water_depth_m}, "
+                f"site={'yes' if self.site else None})")
 
 
 def empty_site_arrays():

@@ -89,8 +89,6 @@ class KitePlant:
                 raise ValueError(f"max_substep_s: must be in (0, inf), got {max_substep_s!r}")
         self.prm = _core.pack_parameters(self.design, forces, self.max_substep_s, self.rate_per_speed,
                                          scale * self.STABILITY_MARGIN)
-        self._horizon = -1.0
-        self._flow_arrays = None
         self._work = np.zeros(_core.work_size(hyd.coef.shape[1]))
         self._aux = np.zeros(_core.A_SIZE)
 
@@ -137,16 +135,14 @@ class KitePlant:
             jac[:, i] = (still.derivative(0.0, x + e, 0.0) - still.derivative(0.0, x - e, 0.0)) / (2.0 * h)
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
-    def flow_arrays(self, t_end: float):
-        """The flow's arrays for the core, valid at least up to ``t_end``."""
-        if t_end > self._horizon:
-            self._horizon = max(2.0 * t_end, 600.0)
-            self._flow_arrays = self.flow.arrays(self._horizon)
-        return self._flow_arrays
+    @property
+    def flow_arrays(self) -> tuple:
+        """The flow's arrays for the core (:meth:`TidalFlow.arrays`)."""
+        return self.flow.arrays()
 
     def substeps(self, t: float, x, dt: float) -> int:
         """The RK4 substeps a step of ``dt`` from state ``x`` at time ``t`` takes."""
-        speed = _core.apparent_speed_t(float(t), check_state(x), *self.flow_arrays(float(t) + dt))
+        speed = _core.apparent_speed_t(float(t), check_state(x), *self.flow_arrays)
         return int(_core.substeps_t(float(dt), speed, self.prm))
 
     # --- dynamics -----------------------------------------------------------------------------
@@ -155,7 +151,7 @@ class KitePlant:
         xs = check_state(x)
         d = check_rudder(rudder_rad)
         out = np.empty(13)
-        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays(float(t)), out, self._aux, False,
+        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays, out, self._aux, False,
                   self._work[_core.W_RK4:])
         return out
 
@@ -166,7 +162,7 @@ class KitePlant:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
         _core.plant_step_one(float(t), xs, d, float(dt), self.prm, *self.hydro_arrays,
-                             *self.flow_arrays(float(t) + dt), self._work, self._aux)
+                             *self.flow_arrays, self._work, self._aux)
         return xs
 
     def actuated_step(self, t: float, x, rudder_rad: float, rudder_cmd_rad: float, dt: float):
@@ -178,7 +174,7 @@ class KitePlant:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: must be in (0, inf), got {dt!r}")
         d = _core.actuated_step_one(float(t), xs, d, c, float(dt), self.prm, *self.hydro_arrays,
-                                    *self.flow_arrays(float(t) + dt), self._work, self._aux, False)
+                                    *self.flow_arrays, self._work, self._aux, False)
         return xs, d
 
     def loads(self, t: float, x, rudder_rad: float) -> dict:
@@ -187,7 +183,7 @@ class KitePlant:
         d = check_rudder(rudder_rad)
         aux = np.zeros(_core.A_SIZE)
         out = np.empty(13)
-        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays(float(t)), out, aux, True,
+        _core.rhs(float(t), xs, d, self.prm, *self.hydro_arrays, *self.flow_arrays, out, aux, True,
                   self._work[_core.W_RK4:])
         return loads_dict(aux, xs, self.flow.water_depth_m)
 

@@ -139,7 +139,7 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
     last = n
 
     def record(k, t):
-        _core.rhs(t, xs[k], rud[k], plant.prm, *plant.hydro_arrays, *plant.flow_arrays(t), xdot, aux[k], True,
+        _core.rhs(t, xs[k], rud[k], plant.prm, *plant.hydro_arrays, *plant.flow_arrays, xdot, aux[k], True,
                   scratch[_core.W_RK4:])
 
     def check(k, t) -> bool:

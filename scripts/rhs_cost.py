@@ -53,7 +53,7 @@ def configuration(design: str, flow_kwargs: dict, calls: int):
     x[0] = 10.0
     x[6:9] = [0.02, -0.01, 0.05]
     hydro = tuple(plant.hydro_arrays)
-    flow_arrays = tuple(plant.flow_arrays(2.0 + 1e-3 * calls))
+    flow_arrays = tuple(plant.flow_arrays)
     xdot = np.empty(13)
     aux = np.zeros(_core.A_SIZE)
     scratch = np.zeros(_core.work_size(hydro[0].shape[1]))[_core.W_RK4:]

@@ -95,7 +95,7 @@ def kernels(n):
     site = empty_site_arrays()
 
     def plant():
-        _core.plant_step_batch(t, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.knots, *site, work, aux)
+        _core.plant_step_batch(t, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *site, work, aux)
 
     out = [Timed(f"compiled step kernel, N = {n}", lambda: b.step(actions, parallel), per_call=n)]
     if parallel:                  # the plant's batch entry point is the parallel one

@@ -1,0 +1,127 @@
+"""Frozen turbulence: a seeded sum of random Fourier modes with a von Karman spectrum (DESIGN.md 7).
+
+The unit field ``g(xi) = sum_n a_n cos(k_n . xi + phi_n)`` (NED components, dimensionless) is
+frozen in the coordinates ``xi`` that move with the mean flow (:mod:`kite_env.flow` advects it:
+Taylor's hypothesis); :mod:`kite_env.flow` scales it by the intensity and the anisotropy.
+
+How the modes are drawn (one fixed-size set per flow, from the flow's seeded generator):
+
+* spectrum: von Karman's isotropic energy spectrum ``E(k) ~ (k/k_e)^4 / (1 + (k/k_e)^2)^(17/6)``,
+  kept over ``Y_LO <= k/k_e <= Y_HI`` (77 % of its variance; wavelengths from 66 L down to
+  0.41 L: eddies much smaller than the kite's span, which the wing averages out and a point
+  evaluation would overstate, are left out, and the field is normalised to the full intensity);
+* wavenumber magnitudes: one mode in each of ``N_MODES`` equal-energy bands of that spectrum,
+  at a uniformly drawn quantile within its band (stratified sampling: every mode carries the same
+  variance, so the few modes give the most independent samples of the energy-containing range);
+* directions of ``k`` uniform on the sphere; each amplitude ``a_n`` normal to its ``k_n``
+  (divergence-free, Kraichnan's construction) at a uniform angle; phases uniform;
+* integral length: ``k_e`` is set so that the longitudinal integral length of the truncated
+  spectrum, ``L = (3 pi / 4) int E(k)/k dk / int E(k) dk``, is the one asked for (the untruncated
+  von Karman value is ``k_e L = 0.747``; the truncation raises it to ``KE_TIMES_L``);
+* normalisation: the amplitudes are whitened so that the field's covariance over all space,
+  ``sum_n a_n a_n^T / 2``, is exactly the identity: the realised intensity is the requested one
+  in every direction, not only on average over seeds.
+
+Evaluation (:func:`mode_sum_t`) costs about 2 ns per mode: the sine and cosine come from a
+polynomial on the half angle (absolute error under 1e-13) that the compiler vectorises, where
+the library's scalar calls take about 12 ns per mode.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+N_MODES = 64
+MODE_ROWS = 7                      # k_north, k_east, k_down (rad/m), phase (rad), a_north, a_east, a_down
+Y_LO, Y_HI = 0.1, 16.0             # the kept band of k / k_e
+
+_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}     # no nnan/ninf: finiteness is checked
+
+
+def energy_spectrum_shape(y):
+    """von Karman's ``E(k)`` up to a constant, ``y = k / k_e``."""
+    return y**4 / (1.0 + y * y) ** (17.0 / 6.0)
+
+
+def _band_tables(points: int = 4097):
+    """The kept band's cumulative energy over ``y`` (for the equal-energy bands) and ``k_e L``."""
+    y = np.geomspace(Y_LO, Y_HI, points)
+    e_log = energy_spectrum_shape(y) * y               # E dk = E y d(ln y)
+    dln = np.diff(np.log(y))
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (e_log[1:] + e_log[:-1]) * dln)])
+    over_k = np.sum(0.5 * (e_log[1:] / y[1:] + e_log[:-1] / y[:-1]) * dln)
+    return y, cdf / cdf[-1], 0.75 * math.pi * over_k / cdf[-1]
+
+
+_Y_TABLE, _CDF_TABLE, KE_TIMES_L = _band_tables()
+
+
+def draw_modes(rng: np.random.Generator, length_m: float, n_modes: int = N_MODES) -> np.ndarray:
+    """``(MODE_ROWS, n_modes)`` modes of a unit frozen field with integral length ``length_m``."""
+    n = n_modes
+    quantile = (np.arange(n) + rng.random(n)) / n
+    k = np.interp(quantile, _CDF_TABLE, _Y_TABLE) * (KE_TIMES_L / length_m)
+    cos_polar = rng.uniform(-1.0, 1.0, n)
+    azimuth = rng.uniform(0.0, 2.0 * math.pi, n)
+    sin_polar = np.sqrt(1.0 - cos_polar**2)
+    k_hat = np.stack([sin_polar * np.cos(azimuth), sin_polar * np.sin(azimuth), cos_polar], axis=1)
+    # two unit vectors normal to k_hat: the polar and azimuthal directions of the sphere
+    e1 = np.stack([cos_polar * np.cos(azimuth), cos_polar * np.sin(azimuth), -sin_polar], axis=1)
+    e2 = np.stack([-np.sin(azimuth), np.cos(azimuth), np.zeros(n)], axis=1)
+    angle = rng.uniform(0.0, 2.0 * math.pi, n)
+    amp = np.sqrt(6.0 / n) * (np.cos(angle)[:, None] * e1 + np.sin(angle)[:, None] * e2)
+    phase = rng.uniform(0.0, 2.0 * math.pi, n)
+    cov = 0.5 * amp.T @ amp
+    w, v = np.linalg.eigh(cov)
+    amp = amp @ (v @ np.diag(w**-0.5) @ v.T)            # whitened: 1/2 sum a a^T = I
+    out = np.empty((MODE_ROWS, n))
+    out[0:3] = (k[:, None] * k_hat).T
+    out[3] = phase
+    out[4:7] = amp.T
+    return out
+
+
+def empty_modes() -> np.ndarray:
+    """The mode array of a flow without turbulence (the kernel never reads it)."""
+    return np.zeros((MODE_ROWS, N_MODES))
+
+
+_INV_TWO_PI = 1.0 / (2.0 * math.pi)
+
+
+@njit(cache=True, nogil=True, fastmath=_FASTMATH, inline="always")
+def _sincos(theta):
+    """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
+    17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]), then doubled."""
+    h = 0.5 * (theta - 2.0 * math.pi * math.floor(theta * _INV_TWO_PI + 0.5))
+    h2 = h * h
+    s = h * (1.0 + h2 * (-1.6666666666666666e-01 + h2 * (8.3333333333333332e-03 + h2 * (
+        -1.9841269841269841e-04 + h2 * (2.7557319223985893e-06 + h2 * (-2.5052108385441720e-08 + h2 * (
+            1.6059043836821613e-10 + h2 * (-7.6471637318198164e-13 + h2 * 2.8114572543455206e-15))))))))
+    c = 1.0 + h2 * (-0.5 + h2 * (4.1666666666666664e-02 + h2 * (-1.3888888888888889e-03 + h2 * (
+        2.4801587301587302e-05 + h2 * (-2.7557319223985888e-07 + h2 * (2.0876756987868100e-09 + h2 * (
+            -1.1470745597729725e-11 + h2 * (4.7794773323873853e-14 - h2 * 1.5619206968586225e-16))))))))
+    return c * c - s * s, 2.0 * s * c
+
+
+@njit(cache=True, nogil=True, fastmath=_FASTMATH)
+def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d):
+    """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s).
+
+    Returns ``(g_n, g_e, g_d, gdot_n, gdot_e, gdot_d)``.
+    """
+    gn = ge = gd = hn = he = hd = 0.0
+    for i in range(modes.shape[1]):
+        kn, ke, kd = modes[0, i], modes[1, i], modes[2, i]
+        c, s = _sincos(kn * xi_n + ke * xi_e + kd * xi_d + modes[3, i])
+        s *= kn * w_n + ke * w_e + kd * w_d
+        gn += modes[4, i] * c
+        ge += modes[5, i] * c
+        gd += modes[6, i] * c
+        hn -= modes[4, i] * s
+        he -= modes[5, i] * s
+        hd -= modes[6, i] * s
+    return gn, ge, gd, hn, he, hd
