@@ -1,8 +1,12 @@
-"""A test-only reference implementation of the right-hand side, straight from DESIGN.md 4-5.
+"""A test-only reference implementation of the right-hand side, straight from DESIGN.md 3-5 and 7.
 
 Written with explicit 6x6 matrices (M, C_RB, C_A with the Munk entries zeroed by index, as in
-Fossen's remus100), numpy throughout, and the response surface evaluated from its basis by numpy:
-an independent code path to the hand-expanded scalar arithmetic of ``kite_env._core.rhs``.
+Fossen's remus100), numpy throughout, and none of the package's helpers for what it checks: its
+own rotation and quaternion kinematics (DESIGN.md 3), wind axes built from the apparent velocity,
+the response surface evaluated from its stored tensor with its own Legendre polynomials, its own
+flow (tide, shear, and the turbulence's mode sum from the flow's mode data, advected by the
+displacement it integrates itself), momentum theory for the turbine and quadrature for the tether's
+drag: an independent code path to the hand-expanded scalar arithmetic of ``kite_env._core.rhs``.
 """
 
 from __future__ import annotations
@@ -11,19 +15,91 @@ import math
 
 import numpy as np
 
-from kite_env.frames import quaternion_kinematics, rotation_matrix, skew
-from kite_env.hydro import fit_inputs, legendre_values, wind_to_body_matrix
+
+def skew(a) -> np.ndarray:
+    """``S(a)`` with ``S(a) b = a x b``."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def rotation(q) -> np.ndarray:
+    """Body to NED, ``R = I + 2 eta S(eps) + 2 S(eps)^2`` (DESIGN.md 3), of a unit quaternion."""
+    s = skew(q[1:4])
+    return np.eye(3) + 2.0 * q[0] * s + 2.0 * s @ s
+
+
+def quaternion_rate_matrix(q) -> np.ndarray:
+    """``T(q)`` of DESIGN.md 3: ``q_dot = T(q) omega``."""
+    eta, e1, e2, e3 = q
+    return 0.5 * np.array([[-e1, -e2, -e3], [eta, -e3, e2], [e3, eta, -e1], [-e2, e1, eta]])
+
+
+def legendre(s: float) -> np.ndarray:
+    return np.array([1.0, s, 1.5 * s * s - 0.5, 2.5 * s**3 - 1.5 * s])
 
 
 def surface_numpy(surface, alpha, beta, speed, yaw_rate, rudder) -> np.ndarray:
-    x = fit_inputs(np.array([[alpha, beta, speed, yaw_rate, rudder]]), surface.span_m)[0]
+    """The stored response surface at one point: inputs ``(alpha, beta, V, r b / 2V, rudder)``
+    scaled to [-1, 1] over the envelope (clamped), Legendre tensor basis, six dot products."""
+    x = np.array([alpha, beta, speed, yaw_rate * surface.span_m / (2.0 * speed), rudder])
     lo, hi = surface.envelope[:, 0], surface.envelope[:, 1]
     s = np.clip(2.0 * (x - lo) / (hi - lo) - 1.0, -1.0, 1.0)
-    lv = [legendre_values(s[v]) for v in range(5)]
-    w = lv[0][: surface.shape[0]]
+    w = legendre(s[0])[: surface.shape[0]]
     for v in range(1, 5):
-        w = np.multiply.outer(w, lv[v][: surface.shape[v]])
+        w = np.multiply.outer(w, legendre(s[v])[: surface.shape[v]])
     return surface.coef @ w.ravel()
+
+
+class ReferenceFlow:
+    """A :class:`kite_env.flow.TidalFlow`'s velocity from its parameters and mode data: the tide
+    ``s(t) = speed + amplitude sin(2 pi t / period + phase)`` towards the flood or the ebb
+    direction, the power-law shear, and the frozen turbulence ``TI |U| M g(p - X)`` with ``X``
+    the integral of the mean flow from 0 to t by Gauss-Legendre panels (no site tables)."""
+
+    def __init__(self, flow, panels: int = 4000):
+        self.f = flow
+        self.nodes, self.weights = np.polynomial.legendre.leggauss(8)
+        self.panels = panels
+
+    def _tide(self, t):
+        """Speed (>= 0) and unit direction (north, east) at the reference height."""
+        f = self.f
+        s = f.speed + f.amplitude * np.sin(2.0 * math.pi * t / f.period_s + math.radians(f.phase_deg))
+        angle = np.where(s >= 0.0, math.radians(f.direction_deg), math.radians(f.ebb_direction_deg))
+        return np.abs(s), np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+
+    def _shear(self, z) -> float:
+        f = self.f
+        h = min(max(-z, 0.5), f.water_depth_m)
+        return (h / f.shear_reference_height_m) ** f.shear_exponent
+
+    def mean(self, t, p) -> np.ndarray:
+        speed, direction = self._tide(t)
+        return np.array([*(self._shear(p[2]) * speed * direction), 0.0])
+
+    def displacement(self, t, p) -> np.ndarray:
+        edges = np.linspace(0.0, t, self.panels + 1)
+        half = 0.5 * (edges[1:] - edges[:-1])
+        tau = (half[:, None] * self.nodes + 0.5 * (edges[1:] + edges[:-1])[:, None]).ravel()
+        speed, direction = self._tide(tau)
+        w = (half[:, None] * self.weights).ravel()
+        return np.array([*(self._shear(p[2]) * (w * speed) @ direction), 0.0])
+
+    def velocity(self, t, p) -> np.ndarray:
+        u = self.mean(t, p)
+        f = self.f
+        if f.turbulence_intensity == 0.0:
+            return u
+        m = f.modes
+        xi = p - self.displacement(t, p)
+        g = m[4:7] @ np.cos(m[0:3].T @ xi + m[3])
+        speed = float(np.linalg.norm(u))
+        lon = u / speed if speed > 0 else np.array([1.0, 0.0, 0.0])
+        axes = np.stack([lon, np.cross([0.0, 0.0, 1.0], lon), [0.0, 0.0, 1.0]], axis=1)   # long., lateral, down
+        return u + f.turbulence_intensity * speed * axes @ (np.diag([1.0, 0.75, 0.56]) @ (axes.T @ g))
+
+    def rate(self, t, p, p_dot, h=1e-5) -> np.ndarray:
+        """``dv/dt + (p_dot . grad) v`` by central differences along the path."""
+        return (self.velocity(t + h, p + h * p_dot) - self.velocity(t - h, p - h * p_dot)) / (2.0 * h)
 
 
 def actuator_disc_reference(turbine, rho, hub_speed):
@@ -81,17 +157,17 @@ def c_a(ma, nu_r, munk: bool):
     return c
 
 
-def reference_rhs(design, flow_velocity, flow_accel, t, x, delta, forces) -> np.ndarray:
-    """``x_dot`` with ``flow_velocity(t, p) -> v_c (NED)`` and ``flow_accel(t, p, p_dot) -> dv_c/dt``."""
+def reference_rhs(design, flow: ReferenceFlow, t, x, delta, forces) -> np.ndarray:
+    """``x_dot`` at ``(t, x)`` with rudder deflection ``delta`` and the enabled ``forces``."""
     nu = np.concatenate([x[0:3], x[6:9]])
     q = x[9:13] / np.linalg.norm(x[9:13])
-    rot = rotation_matrix(q)
+    rot = rotation(q)
     p_dot = rot @ x[0:3]
-    vc = flow_velocity(t, x[3:6])
+    vc = flow.velocity(t, x[3:6])
     vc_b = rot.T @ vc
     nu_r = nu - np.concatenate([vc_b, np.zeros(3)])
     w = nu[3:6]
-    a_c = -np.cross(w, vc_b) + rot.T @ flow_accel(t, x[3:6], p_dot)
+    a_c = -np.cross(w, vc_b) + rot.T @ flow.rate(t, x[3:6], p_dot)
     rho, g = design.water_density_kg_m3, design.gravity_m_s2
     tau = np.zeros(6)
     v_r = nu_r[0:3]
@@ -99,9 +175,16 @@ def reference_rhs(design, flow_velocity, flow_accel, t, x, delta, forces) -> np.
     if "hydro" in forces and speed > 1e-9:
         alpha = math.atan2(v_r[2], v_r[0])
         beta = math.asin(v_r[1] / speed)
-        c = surface_numpy(design.hydro, alpha, beta, speed, w[2], delta)
+        rudder = delta
+        if design.hydro.rudder_input == "angle_of_attack":
+            v_fin = v_r + np.cross(w, design.rudder.position_m)
+            rudder = delta + math.atan2(v_fin[1], max(v_fin[0], 1e-6))
+        c = surface_numpy(design.hydro, alpha, beta, speed, w[2], rudder)
         qs = 0.5 * rho * speed**2 * design.reference_area_m2
-        f = qs * wind_to_body_matrix(alpha, beta) @ np.array([-c[0], c[2], -c[1]])
+        x_w = v_r / speed                                              # wind axes from the apparent flow
+        z_w = np.array([-math.sin(alpha), 0.0, math.cos(alpha)])
+        y_w = np.cross(z_w, x_w)
+        f = qs * (-c[0] * x_w + c[2] * y_w - c[1] * z_w)
         m = qs * np.array([design.reference_span_m * c[3], design.reference_chord_m * c[4],
                            design.reference_span_m * c[5]]) + np.cross(design.hydro_moment_reference_m, f)
         tau += np.concatenate([f, m])
@@ -148,5 +231,5 @@ def reference_rhs(design, flow_velocity, flow_accel, t, x, delta, forces) -> np.
     out[0:3] = nu_dot[0:3]
     out[3:6] = p_dot
     out[6:9] = nu_dot[3:6]
-    out[9:13] = quaternion_kinematics(x[9:13]) @ w
+    out[9:13] = quaternion_rate_matrix(x[9:13]) @ w
     return out

@@ -47,21 +47,23 @@ def local_components(flow, t, p):
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
 
-@pytest.mark.parametrize("seed", [7, 8])
+@pytest.mark.parametrize("seed", range(6))
 def test_measured_turbulence_intensity_matches_the_request(seed):
     """At a fixed point (the field sweeping past) and over space at a fixed time, the standard
-    deviations are the requested intensity times 1 : 0.75 : 0.56, within 10 %."""
+    deviations are the requested intensity times 1 : 0.75 : 0.56, within 5 % for every seed (the
+    amplitudes' whitening makes each realisation's intensity exact, up to the sampling of a finite
+    record; without it, single seeds miss by 10-15 %)."""
     speed, ti = 1.5, 0.1
     flow = TidalFlow(speed=speed, direction_deg=40.0, turbulence_intensity=ti, turbulence_time_s=8.0, seed=seed)
     want = ti * speed * np.array([1.0, 0.75, 0.56])
     series = np.array([local_components(flow, t, at_height(50.0)) for t in np.arange(0.0, 40000.0, 2.0)])
-    np.testing.assert_allclose(series.std(axis=0), want, rtol=0.1)
+    np.testing.assert_allclose(series.std(axis=0), want, rtol=0.05)
     np.testing.assert_allclose(series.mean(axis=0), 0.0, atol=0.1 * ti * speed)
     rng = np.random.default_rng(seed)
     points = rng.uniform(-3000.0, 3000.0, (20000, 3))
     points[:, 2] = -50.0
     space = np.array([local_components(flow, 100.0, p) for p in points])
-    np.testing.assert_allclose(space.std(axis=0), want, rtol=0.1)
+    np.testing.assert_allclose(space.std(axis=0), want, rtol=0.05)
 
 
 def test_frozen_field_is_advected_with_the_local_mean_flow():
@@ -260,3 +262,31 @@ def test_flow_validation_names_the_field():
         TidalFlow.from_config({"sped": 1.0})
     with pytest.raises(ValueError, match="site.time_s: must be a strictly increasing"):
         SiteTable(np.array([0.0, 0.0]), np.array([0.0, 1.0]), np.ones((2, 2)), np.zeros((2, 2)))
+
+
+REFERENCE_FLOWS = {
+    "steady, sheared, turbulent": dict(speed=1.7, direction_deg=250.0, shear_exponent=1 / 7,
+                                       turbulence_intensity=0.09, turbulence_time_s=7.0, seed=21),
+    "tide through slack, own ebb direction, turbulent": dict(speed=0.3, amplitude=1.4, period_s=900.0,
+                                                             phase_deg=50.0, direction_deg=80.0,
+                                                             ebb_direction_deg=275.0, shear_exponent=0.1,
+                                                             turbulence_intensity=0.1, turbulence_length_m=9.0,
+                                                             seed=22),
+}
+
+
+@pytest.mark.parametrize("case", list(REFERENCE_FLOWS))
+def test_flow_matches_the_reference_formulas(case):
+    """The compiled flow against the test's reference written from DESIGN.md 7 (tide, shear, the
+    modes' sum advected by a displacement integrated by quadrature)."""
+    from tests.reference_model import ReferenceFlow
+
+    flow = TidalFlow(water_depth_m=100.0, **REFERENCE_FLOWS[case])
+    ref = ReferenceFlow(flow, panels=20000)
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        t = rng.uniform(0.0, 1200.0)
+        p = np.array([rng.uniform(-150, 150), rng.uniform(-150, 150), -rng.uniform(2.0, 99.0)])
+        want = ref.velocity(t, p)
+        sigma = flow.turbulence_intensity * np.linalg.norm(ref.mean(t, p))
+        np.testing.assert_allclose(flow.velocity(t, p), want, rtol=0, atol=1e-10 + 2e-8 * sigma)

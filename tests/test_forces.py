@@ -246,3 +246,55 @@ def test_lumped_tether_drag_in_a_current(flow_speed, rng):
         np.testing.assert_allclose(f, want, rtol=0, atol=1e-9 * np.linalg.norm(want))
         if flow_speed == 0.0:
             np.testing.assert_allclose(f, -0.25 * k * length * np.linalg.norm(a) * a, rtol=1e-12)
+
+
+# --- rudder actuator ----------------------------------------------------------------------------------
+
+
+def rudder_history(command_rad, steps, h_s=0.01, dt=0.1, start_rad=0.0):
+    """The rudder at the end of each control period after a step command from ``start_rad`` (a
+    still kite in still water; the actuator moves once per RK4 substep of ``h_s``)."""
+    plant = KitePlant("deep_green", TidalFlow(speed=0.0), forces=(), max_substep_s=h_s)
+    x = np.zeros(13)
+    x[9] = 1.0
+    delta, out = start_rad, []
+    for k in range(steps):
+        x, delta = plant.actuated_step(k * dt, x, delta, command_rad, dt)
+        out.append(delta)
+    return plant.design.rudder, np.array(out)
+
+
+def test_actuator_follows_the_first_order_lag_exactly_below_its_rate_limit():
+    rudder, got = rudder_history(0.02, 8)
+    t = 0.1 * np.arange(1, 9)
+    assert 0.02 / rudder.time_constant_s < rudder.max_rate_rad_s             # never rate limited
+    np.testing.assert_allclose(got, 0.02 * (1.0 - np.exp(-t / rudder.time_constant_s)), rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_actuator_rate_limit_then_lag(sign):
+    """A large step: the rudder ramps at exactly its maximum rate, then closes on the command as the
+    rate-limited lag does in closed form (ramp until |error| = rate tau, then exp(-t / tau)), to
+    within one substep's motion."""
+    command = sign * 0.3
+    rudder, got = rudder_history(command, 10)
+    rate, tau = rudder.max_rate_rad_s, rudder.time_constant_s
+    assert abs(command) / tau > rate                                         # rate limited at first
+    t = 0.1 * np.arange(1, 11)
+    t_switch = (abs(command) - rate * tau) / rate
+    closed = np.where(t < t_switch, rate * t, abs(command) - rate * tau * np.exp(-(t - t_switch) / tau))
+    assert t[0] < t_switch
+    assert got[0] == pytest.approx(sign * rate * 0.1, abs=1e-14)               # ramping
+    np.testing.assert_allclose(sign * got, closed, rtol=0, atol=1e-4)
+    assert np.all(np.abs(np.diff(np.concatenate([[0.0], got]))) <= rate * 0.1 + 1e-14)
+
+
+def test_actuator_holds_its_deflection_limit():
+    rudder, got = rudder_history(1.0, 10)
+    assert np.all(got <= rudder.max_deflection_rad + 1e-15)
+    assert got[-1] == pytest.approx(rudder.max_deflection_rad, abs=1e-3)
+    # a command beyond the stop acts as the stop: the same lag and ramp
+    np.testing.assert_array_equal(got, rudder_history(rudder.max_deflection_rad, 10)[1])
+    # a rudder handed in beyond its stop is put back on it at once
+    _, got = rudder_history(1.0, 1, start_rad=1.5 * rudder.max_deflection_rad)
+    assert got[0] == pytest.approx(rudder.max_deflection_rad, abs=1e-15)

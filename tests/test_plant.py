@@ -7,7 +7,7 @@ import pytest
 
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env.frames import euler_to_quaternion, quaternion_to_euler, rotation_matrix
-from tests.reference_model import reference_rhs
+from tests.reference_model import ReferenceFlow, reference_rhs
 
 
 def random_spd(rng, scales):
@@ -72,17 +72,14 @@ def test_energy_is_conserved_with_the_munk_entries_zeroed(rng):
 @pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale", "flying_square"])
 @pytest.mark.parametrize("munk", [True, False])
 def test_compiled_rhs_matches_the_matrix_reference(name, munk, rng):
-    """The hand-expanded compiled right-hand side against DESIGN.md 4-5 written with matrices,
-    in a sheared, turbulent, tidal flow whose rate along the path is taken by finite differences."""
+    """The hand-expanded compiled right-hand side against DESIGN.md 4-5 written with matrices, in a
+    sheared, turbulent, tidal flow of the reference's own (its rate along the path by finite
+    differences)."""
     design = load_design(name, munk_in_coefficients=munk)
     flow = TidalFlow(speed=1.3, amplitude=0.4, period_s=900.0, direction_deg=40.0, shear_exponent=1 / 7,
                      turbulence_intensity=0.1, turbulence_time_s=5.0, seed=3, water_depth_m=100.0)
     plant = KitePlant(design, flow)
-
-    def accel(t, p, p_dot):
-        h = 1e-5
-        return (flow.velocity(t + h, p + h * p_dot) - flow.velocity(t - h, p - h * p_dot)) / (2 * h)
-
+    reference_flow = ReferenceFlow(flow)
     reach = plant.design.sphere_radius_m
     for _ in range(10):
         x = plant.initial_state(100.0 - rng.uniform(0.2, 0.8) * reach, speed_factor=rng.uniform(3, 7))
@@ -92,7 +89,7 @@ def test_compiled_rhs_matches_the_matrix_reference(name, munk, rng):
         t = rng.uniform(0, 300)
         d = rng.uniform(-0.3, 0.3)
         got = plant.derivative(t, x, d)
-        want = reference_rhs(design, flow.velocity, accel, t, x, d, FORCE_SOURCES)
+        want = reference_rhs(design, reference_flow, t, x, d, FORCE_SOURCES)
         np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-8 * np.abs(want).max())
 
 
