@@ -366,8 +366,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
         aux[A_VC] = vn
         aux[A_VC + 1] = ve
         aux[A_VC + 2] = vd
-        for k in range(6):
-            aux[A_COEF + k] = coef[k]
+        _put3(aux, A_COEF, coef[0:3], coef[3:6])
         _put3(aux, A_HYDRO, f_h, m_h)
         _put3(aux, A_TETHER, f_t, m_t)
         _put3(aux, A_GRAV, f_g, (0.0, 0.0, 0.0))
@@ -379,9 +378,8 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
 
 @njit(**_JIT)
 def _put3(aux, k, force, moment):
-    for i in range(3):
-        aux[k + i] = force[i]
-        aux[k + 3 + i] = moment[i]
+    aux[k], aux[k + 1], aux[k + 2] = force
+    aux[k + 3], aux[k + 4], aux[k + 5] = moment
 
 
 @njit(**_JIT)
