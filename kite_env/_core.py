@@ -91,12 +91,13 @@ def work_size(n_terms: int) -> int:
 
 # --- force blocks (DESIGN.md 5): small kernels that numba inlines into the right-hand side --------
 # Vectors travel as 3-tuples and the rotation body -> NED as a 9-tuple, row-major. Numba inlines
-# them into ``rhs`` at its IR level: left to LLVM, the larger blocks stay calls that pass their
-# tuples through memory, 7 % slower per right-hand side (scripts/rhs_cost.py).
+# the force blocks into ``rhs`` at its IR level: left to LLVM, they stay calls that pass their
+# tuples through memory, 7 % slower per right-hand side (scripts/rhs_cost.py). The small vector
+# helpers LLVM inlines by itself; inlining them in numba too adds 9 s to a cold compile for nothing.
 _INLINE = {**_JIT, "inline": "always"}
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def body_to_ned(rot, a):
     """``R a``: a body-frame vector in NED."""
     return (rot[0] * a[0] + rot[1] * a[1] + rot[2] * a[2],
@@ -104,7 +105,7 @@ def body_to_ned(rot, a):
             rot[6] * a[0] + rot[7] * a[1] + rot[8] * a[2])
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def ned_to_body(rot, a):
     """``R^T a``: an NED vector in the body frame."""
     return (rot[0] * a[0] + rot[3] * a[1] + rot[6] * a[2],
@@ -112,7 +113,7 @@ def ned_to_body(rot, a):
             rot[2] * a[0] + rot[5] * a[1] + rot[8] * a[2])
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
@@ -241,7 +242,7 @@ def turbine_loads(prm, v_r, w):
     return force, cross(r_hub, force), thrust, p_shaft, prm[P_ETA] * p_shaft, hub_speed
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def added_mass_times(prm, k0, a, b):
     """Rows ``k0 .. k0+2`` of ``M_A`` times the 6-vector ``[a; b]``."""
     k = P_MA + 6 * k0
@@ -253,7 +254,7 @@ def added_mass_times(prm, k0, a, b):
             + prm[k + 15] * b[0] + prm[k + 16] * b[1] + prm[k + 17] * b[2])
 
 
-@njit(**_INLINE)
+@njit(**_JIT)
 def added_mass_linear(prm, k0, a):
     """Rows ``k0 .. k0+2`` of ``M_A`` times ``[a; 0]``."""
     k = P_MA + 6 * k0
