@@ -61,26 +61,37 @@ _Y_TABLE, _CDF_TABLE, KE_TIMES_L = _band_tables()
 
 def draw_modes(rng: np.random.Generator, length_m: float, n_modes: int = N_MODES) -> np.ndarray:
     """``(MODE_ROWS, n_modes)`` modes of a unit frozen field with integral length ``length_m``."""
-    n = n_modes
-    quantile = (np.arange(n) + rng.random(n)) / n
-    k = np.interp(quantile, _CDF_TABLE, _Y_TABLE) * (KE_TIMES_L / length_m)
-    cos_polar = rng.uniform(-1.0, 1.0, n)
-    azimuth = rng.uniform(0.0, 2.0 * math.pi, n)
-    sin_polar = np.sqrt(1.0 - cos_polar**2)
-    k_hat = np.stack([sin_polar * np.cos(azimuth), sin_polar * np.sin(azimuth), cos_polar], axis=1)
-    # two unit vectors normal to k_hat: the polar and azimuthal directions of the sphere
-    e1 = np.stack([cos_polar * np.cos(azimuth), cos_polar * np.sin(azimuth), -sin_polar], axis=1)
-    e2 = np.stack([-np.sin(azimuth), np.cos(azimuth), np.zeros(n)], axis=1)
-    angle = rng.uniform(0.0, 2.0 * math.pi, n)
-    amp = np.sqrt(6.0 / n) * (np.cos(angle)[:, None] * e1 + np.sin(angle)[:, None] * e2)
-    phase = rng.uniform(0.0, 2.0 * math.pi, n)
-    cov = 0.5 * amp.T @ amp
-    w, v = np.linalg.eigh(cov)
-    amp = amp @ (v @ np.diag(w**-0.5) @ v.T)            # whitened: 1/2 sum a a^T = I
+    modes = _modes_from_uniforms(rng.random((5, n_modes)), KE_TIMES_L / length_m, _Y_TABLE, _CDF_TABLE)
+    amp = modes[4:7]
+    w, v = np.linalg.eigh(0.5 * amp @ amp.T)
+    modes[4:7] = (v @ np.diag(w**-0.5) @ v.T) @ amp          # whitened: 1/2 sum a a^T = I
+    return modes
+
+
+@njit(cache=True, nogil=True)
+def _modes_from_uniforms(u, k_e, y_table, cdf_table):
+    """The modes before whitening from five rows of uniform draws: the quantile within each
+    equal-energy band, the direction of k (cosine of its polar angle, azimuth), the amplitude's
+    angle about k, the phase."""
+    n = u.shape[1]
     out = np.empty((MODE_ROWS, n))
-    out[0:3] = (k[:, None] * k_hat).T
-    out[3] = phase
-    out[4:7] = amp.T
+    scale = math.sqrt(6.0 / n)               # unit variance per component for isotropic amplitudes
+    ks = np.interp((np.arange(n) + u[0]) / n, cdf_table, y_table) * k_e
+    for i in range(n):
+        k = ks[i]
+        cos_polar = 2.0 * u[1, i] - 1.0
+        sin_polar = math.sqrt(1.0 - cos_polar * cos_polar)
+        azimuth = 2.0 * math.pi * u[2, i]
+        ca, sa = math.cos(azimuth), math.sin(azimuth)
+        out[0, i] = k * sin_polar * ca
+        out[1, i] = k * sin_polar * sa
+        out[2, i] = k * cos_polar
+        out[3, i] = 2.0 * math.pi * u[4, i]
+        # the amplitude in the plane normal to k, spanned by the sphere's polar and azimuthal directions
+        cg, sg = scale * math.cos(2.0 * math.pi * u[3, i]), scale * math.sin(2.0 * math.pi * u[3, i])
+        out[4, i] = cg * cos_polar * ca - sg * sa
+        out[5, i] = cg * cos_polar * sa + sg * ca
+        out[6, i] = -cg * sin_polar
     return out
 
 
