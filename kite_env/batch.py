@@ -21,6 +21,7 @@ from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.plant import KitePlant, check_state, initial_state
 from kite_env.trim import glide_figures, loyd_power_w
+from kite_env.turbulence import MODE_ROWS, N_MODES
 
 
 def default_config() -> dict[str, Any]:
@@ -226,7 +227,7 @@ class KiteBatch:
         self.kites = np.zeros((n, _envcore.KS_SIZE))
         self.kites[:, _envcore.KS_X + 9] = 1.0
         self.rows = np.zeros((n, FLOW_ROW_SIZE))
-        self.knots = np.zeros((n, 2, 3))
+        self.modes = np.zeros((n, MODE_ROWS, N_MODES))
         self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[1])))
         self.aux = np.zeros((n, _core.A_SIZE))
         self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
@@ -292,14 +293,9 @@ class KiteBatch:
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        row, knots, *site = flow.arrays(self.episode_length_s + 2.0 * self.dt)
-        if knots.shape[0] > self.knots.shape[1]:
-            grown = np.zeros((self.n, knots.shape[0], 3))
-            grown[:, : self.knots.shape[1]] = self.knots
-            self.knots = grown
+        row, modes, *site = flow.arrays()
         self.rows[i] = row
-        self.knots[i, : knots.shape[0]] = knots
-        self.knots[i, knots.shape[0]:] = 0.0
+        self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
         path = self.reference_path(flow.water_depth_m)
@@ -314,7 +310,7 @@ class KiteBatch:
         self.paths[i] = path
         self.info_buf[i] = 0.0
         self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     def set_state(self, i: int, x) -> None:
@@ -328,18 +324,18 @@ class KiteBatch:
         x[9:13] /= np.linalg.norm(x[9:13])
         self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
         self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
         kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
-        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.knots, self.ep, self.work, self.aux,
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, self.ep, self.work, self.aux,
                self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env._envcore.env_step_single` for kite 0, after the action."""
-        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.knots[0], self.ep, self.work[0],
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], self.ep, self.work[0],
                 self.aux[0], self.obs[0], self.info_buf[0])
 
     # --- information ----------------------------------------------------------------------------
