@@ -218,7 +218,7 @@ def trajectory_record(traj: Trajectory, flow: TidalFlow) -> dict[str, np.ndarray
     mean flow speed at the kite from the flow itself; no rewards)."""
     sphere = traj.sphere
     loads = traj.loads
-    row, _, sv, st, sh = flow.arrays(0.0)
+    row, _, sv, st, sh = flow.arrays()
     speed = np.array([mean_flow_t(float(t), float(z), row, sv, st, sh)[6] for t, z in zip(traj.t, traj.x[:, 5],
                                                                                           strict=True)])
     return {"t_s": traj.t, "azimuth": sphere["azimuth"], "elevation": sphere["elevation"], "course": sphere["course"],

@@ -165,6 +165,8 @@ class TidalKiteEnv(gym.Env):
     |---|---|---|
     | `t_s` | time since the reset | s |
     | `power_w` | electrical power | W |
+    | `shaft_power_w` | the rotor's shaft power (above rated it sheds load until this is rated / generator efficiency) | W |
+    | `thrust_n` | the turbine's thrust | N |
     | `tension_n` | tether tension | N |
     | `alpha`, `beta` | angle of attack, sideslip | rad |
     | `speed_m_s` | apparent flow speed at the kite | m/s |

@@ -283,8 +283,10 @@ def test_rl_zoo_trains_and_replays_tidal_kite(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     model = logs / "ppo" / "TidalKite-v0_1" / "TidalKite-v0.zip"
     assert model.exists() and (model.parent / "TidalKite-v0" / "vecnormalize.pkl").exists()
+    # 10 s episodes, so that episodes end (and their returns are printed) within the 300 steps replayed
     done = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "--exp-id", "1", "--no-render",
-                           "-n", "300"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+                           "-n", "300", "--env-kwargs", "episode_length_s:10.0"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "Episode Reward" in done.stdout or "Mean reward" in done.stdout
     policy = load_policy(model)                                # RL Zoo's layout: its statistics found
