@@ -7,14 +7,23 @@ The thesis's "coefficient navigator", made real:
   ``#`` header is TOML (provenance, frame, force axes, rudder input, moment reference).
   Tables given in another analysis frame (the thesis's: body axes rotated 180 deg about y, i.e.
   x aft, z up) or with body-axis forces are converted to the body frame on load.
-* :func:`fit_response_surface`: a Legendre basis on inputs scaled to [-1, 1], the order of each
-  input (0..3) chosen greedily by leave-one-out error (PRESS, from one QR per candidate), parity
+* :func:`fit_response_surface`: a tensor-product basis on inputs scaled to [-1, 1], the order of
+  each input chosen greedily by leave-one-out error (PRESS, from one QR per candidate), parity
   for symmetric kites (CD, CL, Cpitch even and CSF, Croll, Cyaw odd in beta, yaw rate and rudder
-  jointly). The yaw rate enters as ``r b / (2 V)``.
+  jointly). The yaw rate enters as ``r b / (2 V)``. Beta, speed, yaw rate and rudder take Legendre
+  polynomials of order 0..3. Alpha takes them too, or, where one polynomial cannot follow a stall
+  (a lift peak and its fall), a cubic B-spline on uniform knots: piecewise cubic in alpha and
+  twice continuously differentiable, so the right-hand side stays smooth for RK4.
 * :class:`ResponseSurface`: the stored fit as one dense coefficient tensor over the per-input
   orders (zeros where parity or selection dropped a term), evaluated by :func:`surface_eval_t`:
-  the Legendre values multiplied out once into basis weights shared by all six coefficients,
-  then contiguous dot products. Inputs outside the envelope are clamped and the clamp is reported.
+  the basis values multiplied out once into weights shared by all six coefficients, then
+  contiguous dot products. Inputs outside the envelope are clamped and the clamp is reported.
+
+The alpha basis is encoded in the tensor's shape alone (what the compiled core is handed): an
+alpha extent ``n0 <= 4`` is a Legendre polynomial of order ``n0 - 1``; ``n0 > 4`` is a cubic
+B-spline with ``n0 - 3`` uniform segments over the alpha envelope. At any alpha only four
+B-splines are non-zero, so a spline costs what a cubic does: ``4 x n1 n2 n3 n4`` multiply-adds
+per coefficient, however many segments it has.
 """
 
 from __future__ import annotations
@@ -41,7 +50,12 @@ ODD_COEFFICIENTS = (False, False, True, True, False, True)
 FRAMES = {"body_frd": (1.0, 1.0, 1.0), "geometry_rot_y180": (-1.0, 1.0, -1.0)}
 FORCE_AXES = ("wind", "body")
 RUDDER_INPUTS = ("deflection", "angle_of_attack")
-MAX_ORDER = 3
+# R^2 a stored fit must reach against its table: the project's standard, and the fit's yardstick
+R2_REQUIRED = {"CD": 0.995, "CL": 0.995, "CSF": 0.99, "Croll": 0.99, "Cpitch": 0.995, "Cyaw": 0.99}
+MAX_ORDER = 5                 # Legendre order of beta, speed, yaw rate and rudder
+ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o above it is a cubic
+MAX_ALPHA_SEGMENTS = 16       # B-spline of o - 2 segments (at most this many)
+BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (_core.work_size's 20)
 
 _JIT = {"cache": True, "nogil": True}
 # reassociation lets the six dot products vectorise; no nnan/ninf: finiteness is still checked
@@ -236,6 +250,42 @@ def legendre_values(s: np.ndarray, order: int = MAX_ORDER) -> np.ndarray:
     return np.stack(out[: order + 1], -1)
 
 
+def is_spline(n_alpha: int) -> bool:
+    """Whether an alpha extent of the tensor is a cubic B-spline (else a Legendre polynomial)."""
+    return n_alpha > ALPHA_LEGENDRE + 1
+
+
+def basis_slots(extents) -> int:
+    """Scratch floats the compiled evaluation keeps the basis values in: each input's extent, four
+    for a spline alpha (its non-zero B-splines); at most :data:`BASIS_SLOTS`."""
+    n = [int(e) for e in extents]
+    return min(n[0], ALPHA_LEGENDRE + 1) + sum(n[1:])
+
+
+def bspline_values(s: np.ndarray, n_segments: int) -> np.ndarray:
+    """Uniform cubic B-splines on ``n_segments`` equal segments of [-1, 1], shape ``s.shape +
+    (n_segments + 3,)``; ``s`` is clipped to [-1, 1]. Spline ``i`` is non-zero on segments
+    ``i - 3 .. i``; on segment ``j`` at local coordinate ``t`` in [0, 1] splines ``j .. j+3`` take
+    ``(1-t)^3/6, (3t^3 - 6t^2 + 4)/6, (-3t^3 + 3t^2 + 3t + 1)/6, t^3/6``."""
+    s = np.clip(np.asarray(s, dtype=float), -1.0, 1.0)
+    u = 0.5 * (s + 1.0) * n_segments
+    j = np.minimum(np.floor(u).astype(np.int64), n_segments - 1)
+    t = u - j
+    out = np.zeros(s.shape + (n_segments + 3,))
+    pieces = ((1.0 - t) ** 3 / 6.0, (3.0 * t**3 - 6.0 * t**2 + 4.0) / 6.0,
+              (-3.0 * t**3 + 3.0 * t**2 + 3.0 * t + 1.0) / 6.0, t**3 / 6.0)
+    for k, piece in enumerate(pieces):
+        np.put_along_axis(out, (j + k)[..., None], piece[..., None], axis=-1)
+    return out
+
+
+def evaluation_terms(extents) -> int:
+    """Multiply-adds per coefficient of :func:`surface_eval_t` for a tensor of these extents: four
+    alpha B-splines are non-zero at any alpha, however many there are."""
+    n = [int(e) for e in extents]
+    return min(n[0], ALPHA_LEGENDRE + 1) * int(np.prod(n[1:]))
+
+
 def fit_inputs(inputs: np.ndarray, span_m: float) -> np.ndarray:
     """Table conditions to fit variables: the yaw rate made dimensionless, ``r b / (2 V)``."""
     x = np.array(inputs, dtype=float)
@@ -252,48 +302,154 @@ def _multi_indices(orders, odd: bool | None) -> list[tuple[int, ...]]:
     return out
 
 
-def _basis(lv: np.ndarray, indices) -> np.ndarray:
-    """Design matrix ``(N, n_terms)`` from per-variable Legendre values ``lv (5, N, 4)``."""
+def _basis(values, indices) -> np.ndarray:
+    """Design matrix ``(N, n_terms)`` from per-input basis values (a list of five ``(N, n_v)``)."""
+    n = values[0].shape[0]
     if not indices:
-        return np.zeros((lv.shape[1], 0))
+        return np.zeros((n, 0))
     idx = np.array(indices)                                   # (n_terms, 5)
-    # advanced indices split by a slice come first: (5, n_terms, N)
-    return np.prod(lv[np.arange(5)[:, None], :, idx.T], axis=0).T
+    out = values[0][:, idx[:, 0]].copy()
+    for v in range(1, 5):
+        out *= values[v][:, idx[:, v]]
+    return out
 
 
-def _press(a: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
-    """Leave-one-out sum of squares ``sum (e_i / (1 - h_ii))^2`` and the coefficients."""
-    if a.shape[1] == 0:
-        return float(y @ y), np.zeros(0)
-    q, r = np.linalg.qr(a)
-    coef = np.linalg.solve(r, q.T @ y) if np.all(np.abs(np.diag(r)) > 1e-12 * np.abs(r).max()) \
-        else np.linalg.lstsq(a, y, rcond=None)[0]
-    e = y - a @ coef
-    h = np.einsum("ij,ij->i", q, q)
-    return float(np.sum((e / np.maximum(1.0 - h, 1e-12)) ** 2)), coef
+def _loo(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares coefficients ``(p, k)`` of the columns of ``y (N, k)`` on ``a (N, p)`` and their
+    leave-one-out sums of squares ``sum (e_i / (1 - h_ii))^2``.
+
+    Through the Cholesky factor of the Gram matrix, ``W = a L^-T`` (orthonormal columns spanning
+    ``a``): hat diagonal ``h = rowsum(W^2)``, fit ``W W^T y``. The bases here are well conditioned
+    (Legendre polynomials and B-splines of scaled inputs), so this is as accurate as a QR and
+    several times faster; a singular basis falls back to the QR with a least-squares solve.
+    """
+    try:
+        l_inv = np.linalg.inv(np.linalg.cholesky(a.T @ a))
+        w = a @ l_inv.T
+        wy = w.T @ y
+        coef = l_inv.T @ wy
+        e = y - w @ wy
+        h = np.einsum("ij,ij->i", w, w)
+    except np.linalg.LinAlgError:
+        q, r = np.linalg.qr(a)
+        coef = np.linalg.lstsq(r, q.T @ y, rcond=None)[0]
+        e = y - a @ coef
+        h = np.einsum("ij,ij->i", q, q)
+    return coef, np.sum((e / np.maximum(1.0 - h, 1e-12)[:, None]) ** 2, axis=0)
 
 
-def select_orders(lv: np.ndarray, y: np.ndarray, odd: bool | None, start_orders,
+class _FitBasis:
+    """The tensor basis at a table's scaled inputs ``s (N, 5)``, for any extents.
+
+    Leave-one-out fits (:meth:`loo`) go through the Gram matrix. A table on a full grid (every
+    combination of its levels once, as the analysis writes them) has a Gram matrix that is a
+    product of per-input ones, ``G[m, n] = prod_v g_v[m_v, n_v]``, projections ``A^T y`` and
+    fitted values that are mode products with each input's basis at its levels, and a hat
+    diagonal ``h_i = a_i^T G^-1 a_i`` that contracts ``G^-1`` with each input's ``b b^T`` in turn:
+    the cost is set by the number of terms, not of rows. Other tables take the row-wise path.
+    """
+
+    def __init__(self, s: np.ndarray):
+        self.s = s
+        self.levels = []
+        self.index = np.empty(s.shape, dtype=np.int64)
+        for v in range(5):
+            # levels to 1e-9 of the scaled range: a CSV's round-off (r b / 2V from a stored r) is no level
+            _, first, inv = np.unique(np.round(s[:, v] * 1e9), return_index=True, return_inverse=True)
+            self.levels.append(s[first, v])
+            self.index[:, v] = inv.ravel()
+        shape = tuple(len(lv) for lv in self.levels)
+        flat = np.ravel_multi_index(self.index.T, shape)
+        self.grid = shape if (len(s) == int(np.prod(shape)) and len(np.unique(flat)) == len(s)) else None
+        self.flat = flat
+        self._cache: dict[tuple[int, int], np.ndarray] = {}
+
+    def _at(self, v: int, n: int, x: np.ndarray) -> np.ndarray:
+        if v == 0 and is_spline(n):
+            return bspline_values(x, n - 3)
+        return legendre_values(x)[:, :n]
+
+    def level_values(self, v: int, n: int) -> np.ndarray:
+        """Basis of input ``v`` at its levels, ``(L_v, n)``."""
+        key = (v, n)
+        if key not in self._cache:
+            self._cache[key] = self._at(v, n, self.levels[v])
+        return self._cache[key]
+
+    def values(self, extents) -> list[np.ndarray]:
+        """Per-row basis values, five ``(N, n_v)``."""
+        return [self.level_values(v, n)[self.index[:, v]] for v, n in enumerate(extents)]
+
+    def loo(self, extents, indices, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Coefficients ``(p, k)`` and leave-one-out sums of squares ``(k,)`` of ``y (N, k)``."""
+        if not indices:
+            return np.zeros((0, y.shape[1])), np.sum(y * y, axis=0)
+        if self.grid is None:
+            return _loo(_basis(self.values(extents), indices), y)
+        return self._loo_grid(extents, np.array(indices), y)
+
+    def _loo_grid(self, extents, idx: np.ndarray, y: np.ndarray):
+        b = [self.level_values(v, n) for v, n in enumerate(extents)]
+        k = y.shape[1]
+        yt = np.zeros((int(np.prod(self.grid)), k))
+        yt[self.flat] = y
+        yt = yt.reshape(self.grid + (k,))
+        gram = np.ones((len(idx), len(idx)))
+        for v in range(5):
+            g = b[v].T @ b[v]
+            gram *= g[idx[:, v][:, None], idx[:, v][None, :]]
+        proj = yt
+        for v in range(5):                     # each level axis in turn for its basis axis: (k, m0..m4)
+            proj = np.tensordot(proj, b[v], axes=([0], [0]))
+        aty = proj[(slice(None),) + tuple(idx[:, v] for v in range(5))].T        # (p, k)
+        try:
+            l_inv = np.linalg.inv(np.linalg.cholesky(gram))
+        except np.linalg.LinAlgError:
+            return _loo(_basis(self.values(extents), [tuple(m) for m in idx]), y)
+        g_inv = l_inv.T @ l_inv
+        coef = g_inv @ aty
+        dense = np.zeros(tuple(extents) + (k,))
+        dense[tuple(idx[:, v] for v in range(5))] = coef
+        fit = dense
+        for v in range(5):                     # each basis axis in turn for its level axis: (k, L0..L4)
+            fit = np.tensordot(fit, b[v], axes=([0], [1]))
+        fit = np.moveaxis(fit, 0, -1).reshape(-1, k)[self.flat]                 # (N, k)
+        m = np.zeros(tuple(extents) * 2)
+        m[tuple(idx[:, v][:, None] for v in range(5)) + tuple(idx[:, v][None, :] for v in range(5))] = g_inv
+        for v in range(5):                     # contract (m_v, n_v) with b_v b_v^T, level axis last
+            outer = np.einsum("am,an->amn", b[v], b[v])
+            m = np.tensordot(m, outer, axes=([0, 5 - v], [1, 2]))
+        h = m.reshape(-1)[self.flat]
+        e = y - fit
+        return coef, np.sum((e / np.maximum(1.0 - h, 1e-12)[:, None]) ** 2, axis=0)
+
+
+def select_orders(basis: _FitBasis, y: np.ndarray, odd: bool | None, start_orders,
                   tol: float) -> tuple[tuple[int, ...], list[tuple[int, ...]], np.ndarray, float]:
     """One coefficient's orders by backward elimination from ``start_orders`` on PRESS.
 
-    Each pass lowers, among the inputs, the order whose removal raises the leave-one-out error the
-    least (by 1, or by 2 where parity makes the next order empty), and takes it while PRESS rises
-    by at most ``tol`` of itself; at round-off (an exact fit) every redundant order goes.
+    The basis keeps the shared tensor's extents (``start_orders + 1``). Each pass lowers,
+    among the inputs, the order whose removal raises the leave-one-out error the least (by 1, or by
+    2 where parity makes the next order empty), and takes it while PRESS rises by at most ``tol``
+    of itself; at round-off (an exact fit) every redundant order goes. A spline alpha keeps all
+    its B-splines: the knots are shared by the six coefficients of the dense tensor.
     """
     ss = max(float(y @ y), 1e-300)
     floor = 1e-22 * ss
 
+    extents = tuple(o + 1 for o in start_orders)
+
     def score(orders):
         idx = _multi_indices(orders, odd)
-        p, c = _press(_basis(lv, idx), y)
-        return max(p, floor), idx, c
+        c, p = basis.loo(extents, idx, y[:, None])
+        return max(float(p[0]), floor), idx, c[:, 0]
 
     orders = tuple(start_orders)
     best, idx, coef = score(orders)
+    variables = range(1, 5) if is_spline(orders[0] + 1) else range(5)
     while True:
         trials = []
-        for v in range(5):
+        for v in variables:
             for step in (1, 2):
                 if orders[v] - step < 0:
                     continue
@@ -323,6 +479,7 @@ class ResponseSurface:
     rudder_input: str = "deflection"
     table_sha256: str = ""
     table: CoefficientTable | None = None
+    fit_options: dict = field(default_factory=dict)   # the fit's tol, max_terms, max_order (to refit alike)
 
     def __post_init__(self):
         env = np.array(self.envelope, dtype=float)
@@ -333,8 +490,11 @@ class ResponseSurface:
             raise ValueError(f"hydro.coefficients: expected shape (6, {int(np.prod(self.shape))}), got {coef.shape}")
         if not np.all(np.isfinite(coef)):
             raise ValueError("hydro.coefficients: every coefficient must be finite")
-        if any(s < 1 or s > MAX_ORDER + 1 for s in self.shape):
-            raise ValueError(f"hydro.shape: each order + 1 must be in [1, {MAX_ORDER + 1}], got {self.shape}")
+        if len(self.shape) != 5 or any(s < 1 or s > MAX_ORDER + 1 for s in self.shape[1:]) \
+                or not 1 <= self.shape[0] <= MAX_ALPHA_SEGMENTS + 3 or basis_slots(self.shape) > BASIS_SLOTS:
+            raise ValueError(f"hydro.shape: five extents (orders + 1), alpha's in [1, {MAX_ALPHA_SEGMENTS + 3}] "
+                             f"(above {ALPHA_LEGENDRE + 1} a cubic spline), the others in [1, {MAX_ORDER + 1}], "
+                             f"with at most {BASIS_SLOTS} basis values (a spline alpha counts 4); got {self.shape}")
         env.setflags(write=False)
         coef.setflags(write=False)
         object.__setattr__(self, "envelope", env)
@@ -354,9 +514,35 @@ class ResponseSurface:
                            out.reshape(-1, 6), clamped.reshape(-1))
         return (out, clamped) if return_clamped else out
 
+    def lift_maximum(self, speed: float, n: int = 2001) -> tuple[float, float]:
+        """``(alpha, CL)`` of the largest lift over the alpha envelope at zero sideslip, yaw rate and
+        rudder (a grid of ``n`` angles refined by a parabola through the largest three)."""
+        alpha = np.linspace(*self.envelope[0], n)
+        cl = self.coefficients(alpha, 0.0, speed, 0.0, 0.0)[:, 1]
+        k = int(np.argmax(cl))
+        if 0 < k < n - 1:
+            y0, y1, y2 = cl[k - 1:k + 2]
+            shift = 0.5 * (y0 - y2) / (y0 - 2.0 * y1 + y2)
+            a = float(alpha[k] + shift * (alpha[1] - alpha[0]))
+            return a, float(self.coefficients(a, 0.0, speed, 0.0, 0.0)[1])
+        return float(alpha[k]), float(cl[k])
+
+    @property
+    def alpha_segments(self) -> int:
+        """Segments of the cubic spline in alpha; 0 where alpha is a polynomial."""
+        return self.shape[0] - 3 if is_spline(self.shape[0]) else 0
+
+    @property
+    def evaluation_terms(self) -> int:
+        """Multiply-adds per coefficient of one evaluation (:func:`evaluation_terms`)."""
+        return evaluation_terms(self.shape)
+
     @property
     def report_table(self) -> str:
-        rows = ["| coefficient | R^2 | RMS | LOO RMS | orders (alpha, beta, V, r b/2V, rudder) | terms |",
+        alpha = (f"alpha a cubic spline of {self.alpha_segments} segments (order {self.shape[0] - 1})"
+                 if self.alpha_segments else "alpha a polynomial")
+        rows = [f"{alpha}; {self.evaluation_terms} terms evaluated of {self.coef.shape[1]} stored", "",
+                "| coefficient | R^2 | RMS | LOO RMS | orders (alpha, beta, V, r b/2V, rudder) | terms |",
                 "|---|---|---|---|---|---|"]
         for name in COEFFICIENTS:
             r = self.report[name]
@@ -376,6 +562,7 @@ class ResponseSurface:
             "span_m": self.span_m,
             "rudder_input": self.rudder_input,
             "table_sha256": self.table_sha256,
+            "fit_options": self.fit_options,
             "coef": self.coef.tolist(),
             "written": _dt.date.today().isoformat(),
         }
@@ -386,7 +573,7 @@ class ResponseSurface:
             surface = cls(np.array(data["envelope"]), tuple(data["shape"]), np.array(data["coef"]),
                           {k: tuple(v) for k, v in data["orders"].items()}, data["report"],
                           float(data["span_m"]), data.get("rudder_input", "deflection"),
-                          data.get("table_sha256", ""), table)
+                          data.get("table_sha256", ""), table, dict(data.get("fit_options", {})))
         except KeyError as e:
             raise ValueError(f"hydro fit: missing field {e.args[0]!r}") from None
         if table is not None:
@@ -396,6 +583,10 @@ class ResponseSurface:
                     if o > n - 1:
                         raise ValueError(f"hydro fit {name}: order {o} in {var} needs at least {o + 1} "
                                          f"distinct levels in the table, which has {n}")
+                if orders[0] > max_alpha_order(levels[0]):
+                    raise ValueError(f"hydro fit {name}: a spline of {orders[0] - 2} segments in alpha needs "
+                                     f"at least {2 * (orders[0] - 2) + 1} distinct alpha levels, the table has "
+                                     f"{levels[0]}")
         return surface
 
 
@@ -408,58 +599,93 @@ def distinct_levels(x: np.ndarray) -> list[int]:
     return out
 
 
-def _press_many(lv: np.ndarray, y: np.ndarray, orders, odd: bool | None) -> np.ndarray:
-    """PRESS of each column of ``y`` for one basis (one QR shared by the columns)."""
-    idx = _multi_indices(orders, odd)
-    if not idx:
-        return np.sum(y * y, axis=0)
-    a = _basis(lv, idx)
-    q, r = np.linalg.qr(a)
-    coef = np.linalg.lstsq(r, q.T @ y, rcond=None)[0]
-    e = y - a @ coef
-    h = np.einsum("ij,ij->i", q, q)
-    return np.sum((e / np.maximum(1.0 - h, 1e-12)[:, None]) ** 2, axis=0)
+def max_alpha_order(alpha_levels: int, max_order: int = ALPHA_LEGENDRE) -> int:
+    """Highest alpha order a table's alpha levels identify: a Legendre order up to ``levels - 1``
+    (at most ``max_order``), then cubic splines with at least two table levels per segment."""
+    legendre = min(max_order, alpha_levels - 1)
+    segments = min(MAX_ALPHA_SEGMENTS, (alpha_levels - 1) // 2)
+    return max(legendre, segments + 2) if segments >= 2 and legendre == ALPHA_LEGENDRE else legendre
 
 
-def select_shared_shape(lv: np.ndarray, y: np.ndarray, symmetric: bool, max_orders,
-                        max_terms: int) -> tuple[int, ...]:
+def select_shared_shape(basis: _FitBasis, y: np.ndarray, symmetric: bool, max_orders,
+                        max_terms: int, tol: float = 0.01) -> tuple[int, ...]:
     """Orders of the dense tensor shared by all coefficients, grown greedily by benefit per cost.
 
-    The dense evaluation costs one multiply-add per tensor term and coefficient, whatever the
-    coefficients' own orders, so the shared shape is what is paid for. Each step raises one
-    input's order by 1 or 2 and is scored by the summed log reduction of the six leave-one-out
-    errors per log increase of the tensor size; the best step is taken while the tensor stays
-    within ``max_terms`` and the step still reduces the error. The search stops at round-off.
+    The dense evaluation costs one multiply-add per evaluated term and coefficient, whatever the
+    coefficients' own orders, so the shared shape is what is paid for. A shape is scored by the
+    sum over the six coefficients of their leave-one-out error in units of what the project's
+    accuracy standard allows them, ``PRESS / ((1 - R2_required) SS_about_mean)``: the terms go to
+    the coefficients furthest from their required accuracy (a table's lift is easy, its drag and
+    its yaw moment in sideslip are hard), not to making a good fit better.
+
+    Each growth step raises one input's order by 1 or 2; the step with the largest reduction of
+    the score per log increase of the stored tensor's size is taken while the evaluation stays
+    within ``max_terms`` (:func:`evaluation_terms`) and the score still falls. Past a cubic, alpha
+    becomes a spline with as many segments as the table's alpha levels identify (two levels per
+    segment, :func:`max_alpha_order`): segments cost no evaluation, only storage; the spline must
+    lower the score by ``tol`` of itself. Growth alone fills the budget with its first choices,
+    so it is followed by exchanges (one or two inputs' orders up by one and another's down by
+    one; a spline alpha keeps its segments), the one lowering the score
+    most taken while it lowers it by ``tol`` of itself, growth tried again after each. The search
+    stops at round-off.
     """
     odd_sets = [(True, [k for k in range(6) if ODD_COEFFICIENTS[k]]),
                 (False, [k for k in range(6) if not ODD_COEFFICIENTS[k]])] if symmetric else [(None, list(range(6)))]
     floor = 1e-22 * np.maximum(np.sum(y * y, axis=0), 1e-300)
+    allowed = np.array([1.0 - R2_REQUIRED[name] for name in COEFFICIENTS]) * \
+        np.maximum(np.sum((y - y.mean(axis=0)) ** 2, axis=0), 1e-300)
 
     def press(orders):
         out = np.empty(6)
+        extents = tuple(o + 1 for o in orders)
         for odd, ks in odd_sets:
-            out[ks] = _press_many(lv, y[:, ks], orders, odd)
+            out[ks] = basis.loo(extents, _multi_indices(orders, odd), y[:, ks])[1]
         return np.maximum(out, floor)
+
+    def score(p) -> float:
+        return float(np.sum(p / allowed))
 
     def size(orders):
         return int(np.prod(np.array(orders) + 1))
 
+    def feasible(o):
+        return all(0 <= o[v] <= max_orders[v] for v in range(5)) and \
+            evaluation_terms(np.array(o) + 1) <= max_terms and basis_slots(np.array(o) + 1) <= BASIS_SLOTS
+
     orders = (0, 0, 0, 0, 0)
     current = press(orders)
     while np.any(current > floor):
+        while np.any(current > floor):
+            best = None
+            for v in range(5):
+                for step in (1, 2):
+                    o = tuple(orders[w] + (step if w == v else 0) for w in range(5))
+                    if v == 0 and is_spline(o[0] + 1):     # a spline takes all the segments it can
+                        if step == 2 or is_spline(orders[0] + 1):
+                            continue
+                        o = (max_orders[0],) + o[1:]
+                    if not feasible(o):
+                        continue
+                    p = press(o)
+                    gain = score(current) - score(p)
+                    ratio = gain / math.log(size(o) / size(orders))
+                    needed = (tol if (v == 0 and is_spline(o[0] + 1)) else 1e-9) * score(current)
+                    if gain > needed and (best is None or ratio > best[0]):
+                        best = (ratio, o, p)
+            if best is None:
+                break
+            _, orders, current = best
         best = None
-        for v in range(5):
-            for step in (1, 2):
-                o = list(orders)
-                o[v] += step
-                o = tuple(o)
-                if o[v] > max_orders[v] or size(o) > max_terms:
+        fixed = {0} if is_spline(orders[0] + 1) else set()
+        for up in itertools.chain(((v,) for v in range(5)), itertools.combinations(range(5), 2)):
+            for down in range(5):
+                o = tuple(orders[w] + (1 if w in up else 0) - (1 if w == down else 0) for w in range(5))
+                if down in up or fixed & ({down} | set(up)) or not feasible(o) or is_spline(o[0] + 1) != bool(fixed):
                     continue
                 p = press(o)
-                gain = float(np.sum(np.log(current / p)))
-                ratio = gain / math.log(size(o) / size(orders))
-                if gain > 1e-6 and (best is None or ratio > best[0]):
-                    best = (ratio, o, p)
+                gain = score(current) - score(p)
+                if gain > tol * score(current) and (best is None or gain > best[0]):
+                    best = (gain, o, p)
         if best is None:
             break
         _, orders, current = best
@@ -472,8 +698,9 @@ def fit_response_surface(table: CoefficientTable, span_m: float, symmetric: bool
     """Fit the six coefficients of a table (any frame) as stored by designs.
 
     The shared tensor shape is chosen first (:func:`select_shared_shape`, at most ``max_terms``
-    terms); within it each coefficient drops the orders that do not earn ``tol`` of its own
-    PRESS (:func:`select_orders`), with parity for a symmetric kite.
+    evaluated terms), alpha piecewise where a polynomial cannot follow it; within it each
+    coefficient drops the orders that do not earn ``tol`` of its own PRESS
+    (:func:`select_orders`), with parity for a symmetric kite.
     """
     body = table.to_body_frame()
     x = fit_inputs(body.inputs, span_m)
@@ -484,16 +711,18 @@ def fit_response_surface(table: CoefficientTable, span_m: float, symmetric: bool
             env[v] = (-m, m)
     env[env[:, 1] <= env[:, 0], 1] += 1.0   # a single level: any span, order 0
     levels = distinct_levels(x)
-    max_orders = [min(max_order, n - 1) for n in levels]
+    max_orders = [max_alpha_order(levels[0], min(max_order, ALPHA_LEGENDRE))] + \
+        [min(max_order, n - 1) for n in levels[1:]]
     s = np.clip(2.0 * (x - env[:, 0]) / (env[:, 1] - env[:, 0]) - 1.0, -1.0, 1.0)
-    lv = np.stack([legendre_values(s[:, v]) for v in range(5)])
-    shared = select_shared_shape(lv, body.outputs, symmetric, max_orders, max_terms)
+    basis = _FitBasis(s)
+    shared = select_shared_shape(basis, body.outputs, symmetric, max_orders, max_terms, tol)
+    shared_values = basis.values(tuple(o + 1 for o in shared))
     fits = {}
     for k, name in enumerate(COEFFICIENTS):
         y = body.outputs[:, k]
         odd = ODD_COEFFICIENTS[k] if symmetric else None
-        orders, idx, coef, press = select_orders(lv, y, odd, shared, tol)
-        resid = y - _basis(lv, idx) @ coef if idx else y
+        orders, idx, coef, press = select_orders(basis, y, odd, shared, tol)
+        resid = y - _basis(shared_values, idx) @ coef if idx else y
         ss_tot = float(np.sum((y - y.mean()) ** 2))
         fits[name] = (orders, idx, coef, {
             "r2": 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 1.0,
@@ -511,7 +740,7 @@ def fit_response_surface(table: CoefficientTable, span_m: float, symmetric: bool
             dense[m + (k,)] = c
     return ResponseSurface(env, shape, dense.reshape(-1, 6).T, {n: f[0] for n, f in fits.items()},
                            {n: f[3] for n, f in fits.items()}, float(span_m), table.rudder_input,
-                           table.sha256(), table)
+                           table.sha256(), table, {"tol": tol, "max_terms": max_terms, "max_order": max_order})
 
 
 # --- compiled evaluation -----------------------------------------------------------------------
@@ -530,48 +759,73 @@ def _scale(x, lo, hi):
 def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients and an envelope-clamp flag; a pure function of arrays.
 
-    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``20 + prod(shape)`` floats. The
-    Legendre values of the five scaled inputs are multiplied out once into the weights of the first
-    four inputs, shared by all six coefficients; each weight then meets the six coefficients'
-    contiguous runs over the fifth input.
+    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``BASIS_SLOTS + prod(shape)``
+    floats. The basis values of the five scaled inputs (Legendre polynomials by their recurrence;
+    for a spline alpha, ``shape[0] > 4``, its four non-zero B-splines, whose coefficients are
+    contiguous from the segment's first spline on) go to the first ``BASIS_SLOTS`` floats, are
+    multiplied out once into the weights of the first four inputs, shared by all six coefficients,
+    and each weight then meets the six coefficients' contiguous runs over the fifth input.
     """
     v_safe = max(speed, 1e-6)
     clamped = False
+    n0, n1, n2, n3, n4 = shape[0], shape[1], shape[2], shape[3], shape[4]
+    t = 0
+    off = 0
+    o1 = o2 = o3 = o4 = 0
     for k in range(5):
         if k == 0:
             xk = alpha
         elif k == 1:
             xk = beta
+            o1 = off
         elif k == 2:
             xk = speed
+            o2 = off
         elif k == 3:
             xk = yaw_rate * span_m / (2.0 * v_safe)
+            o3 = off
         else:
             xk = rudder
+            o4 = off
         sk, ck = _scale(xk, envelope[k, 0], envelope[k, 1])
         clamped = clamped or ck
-        s2 = sk * sk
-        scratch[4 * k] = 1.0
-        scratch[4 * k + 1] = sk
-        scratch[4 * k + 2] = 1.5 * s2 - 0.5
-        scratch[4 * k + 3] = (2.5 * s2 - 1.5) * sk
-    n0, n1, n2, n3, n4 = shape[0], shape[1], shape[2], shape[3], shape[4]
-    n = 20
-    for i in range(n0):
+        if k == 0 and n0 > 4:
+            n_seg = n0 - 3
+            u = 0.5 * (sk + 1.0) * n_seg
+            j = min(int(u), n_seg - 1)
+            tu = u - j
+            um = 1.0 - tu
+            t2 = tu * tu
+            t3 = t2 * tu
+            scratch[0] = um * um * um / 6.0
+            scratch[1] = (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0
+            scratch[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * tu + 1.0) / 6.0
+            scratch[3] = t3 / 6.0
+            t = j * n1 * n2 * n3 * n4
+            off = 4
+        else:
+            nk = shape[k]
+            scratch[off] = 1.0
+            if nk > 1:
+                scratch[off + 1] = sk
+            for i in range(2, nk):
+                scratch[off + i] = ((2 * i - 1) * sk * scratch[off + i - 1] - (i - 1) * scratch[off + i - 2]) / i
+            off += nk
+    n = BASIS_SLOTS
+    for i in range(min(n0, 4)):
         w0 = scratch[i]
         for j in range(n1):
-            w1 = w0 * scratch[4 + j]
+            w1 = w0 * scratch[o1 + j]
             for m in range(n2):
-                w2 = w1 * scratch[8 + m]
+                w2 = w1 * scratch[o2 + m]
                 for o in range(n3):
-                    scratch[n] = w2 * scratch[12 + o]
+                    scratch[n] = w2 * scratch[o3 + o]
                     n += 1
     y0 = y1 = y2 = y3 = y4 = y5 = 0.0
-    t = 0
-    for q in range(20, n):
+    for q in range(BASIS_SLOTS, n):
         a0 = a1 = a2 = a3 = a4 = a5 = 0.0
         for u in range(n4):
-            lu = scratch[16 + u]
+            lu = scratch[o4 + u]
             a0 += coef[0, t + u] * lu
             a1 += coef[1, t + u] * lu
             a2 += coef[2, t + u] * lu
@@ -591,7 +845,7 @@ def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, 
 
 @njit(**_JIT)
 def _surface_eval_many(coef, shape, envelope, span_m, a, b, v, r, d, out, clamped):
-    scratch = np.empty(20 + coef.shape[1])
+    scratch = np.empty(BASIS_SLOTS + coef.shape[1])
     for i in range(a.shape[0]):
         y0, y1, y2, y3, y4, y5, c = surface_eval_t(coef, shape, envelope, span_m, a[i], b[i], v[i], r[i], d[i],
                                                    scratch)

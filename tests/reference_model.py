@@ -12,17 +12,41 @@ import math
 import numpy as np
 
 from kite_env.frames import quaternion_kinematics, rotation_matrix, skew
-from kite_env.hydro import fit_inputs, legendre_values, wind_to_body_matrix
+from kite_env.hydro import wind_to_body_matrix
+
+
+def cox_de_boor(x: float, knots: np.ndarray, degree: int) -> np.ndarray:
+    """All B-splines of ``degree`` on ``knots`` at ``x`` (inside the knots) by the Cox-de Boor
+    recursion; at a knot either side gives the same values, the splines being continuous."""
+    n = len(knots) - 1
+    b = np.array([1.0 if knots[i] <= x < knots[i + 1] else 0.0 for i in range(n)])
+    for p in range(1, degree + 1):
+        b = np.array([(x - knots[i]) / (knots[i + p] - knots[i]) * b[i]
+                      + (knots[i + p + 1] - x) / (knots[i + p + 1] - knots[i + 1]) * b[i + 1]
+                      for i in range(n - p)])
+    return b
 
 
 def surface_numpy(surface, alpha, beta, speed, yaw_rate, rudder) -> np.ndarray:
-    x = fit_inputs(np.array([[alpha, beta, speed, yaw_rate, rudder]]), surface.span_m)[0]
+    """The surface at one point from its definition: Legendre polynomials by their closed forms,
+    a spline alpha (extent > 4: cubic, extent - 3 uniform segments over the envelope) by the
+    Cox-de Boor recursion on its knots."""
+    x = np.array([alpha, beta, speed, yaw_rate * surface.span_m / (2.0 * max(speed, 1e-6)), rudder])
     lo, hi = surface.envelope[:, 0], surface.envelope[:, 1]
     s = np.clip(2.0 * (x - lo) / (hi - lo) - 1.0, -1.0, 1.0)
-    lv = [legendre_values(s[v]) for v in range(5)]
-    w = lv[0][: surface.shape[0]]
+    legendre = [np.array([1.0, sv, (3 * sv**2 - 1) / 2, (5 * sv**3 - 3 * sv) / 2, (35 * sv**4 - 30 * sv**2 + 3) / 8,
+                          (63 * sv**5 - 70 * sv**3 + 15 * sv) / 8]) for sv in s]
+    n0 = surface.shape[0]
+    if n0 > 4:
+        n_seg = n0 - 3
+        knots = np.linspace(-1.0, 1.0, n_seg + 1)
+        h = knots[1] - knots[0]
+        knots = np.concatenate([knots[0] - h * np.arange(3, 0, -1), knots, knots[-1] + h * np.arange(1, 4)])
+        w = cox_de_boor(s[0], knots, 3)
+    else:
+        w = legendre[0][:n0]
     for v in range(1, 5):
-        w = np.multiply.outer(w, lv[v][: surface.shape[v]])
+        w = np.multiply.outer(w, legendre[v][: surface.shape[v]])
     return surface.coef @ w.ravel()
 
 
