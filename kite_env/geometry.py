@@ -78,6 +78,24 @@ class Surface:
                          cs.get("hinge_fraction", 0.7), 0.0, 1.0, lo_open=True, hi_open=True)
         return cls(name, airfoil, le, chords, twists, bool(cfg.get("symmetric", False)), cs)
 
+    @property
+    def area_m2(self) -> float:
+        """Planform area, both halves of a symmetric surface (trapezoidal panels)."""
+        widths = np.linalg.norm(np.diff(self.leading_edges_m[:, 1:], axis=0), axis=1)
+        half = float(np.sum(widths * 0.5 * (self.chords_m[1:] + self.chords_m[:-1])))
+        return 2.0 * half if self.symmetric else half
+
+    @property
+    def span_m(self) -> float:
+        """Span: tip to tip across the x-z plane for a symmetric surface, else root to tip."""
+        if self.symmetric:
+            return 2.0 * float(np.max(np.abs(self.leading_edges_m[:, 1])))
+        return float(np.sum(np.linalg.norm(np.diff(self.leading_edges_m[:, 1:], axis=0), axis=1)))
+
+    @property
+    def aspect_ratio(self) -> float:
+        return self.span_m**2 / self.area_m2
+
     def strips(self, per_panel: int = 12) -> list[Strip]:
         """Midpoint strips of every panel, mirrored for a symmetric surface."""
         t = naca_thickness(self.airfoil)

@@ -4,8 +4,9 @@
     python scripts/analyse_hydro.py deep_green --fit-only  # refit the stored table (numpy only)
 
 Writes ``configs/designs/NAME.table.csv`` (coefficients with a provenance header) and
-``configs/designs/NAME.fit.json`` (the response surface with R^2 and RMS per coefficient), then
-prints the fit-quality table.
+``configs/designs/NAME.fit.json`` (the response surface with R^2 and RMS per coefficient, and the
+fit's options), then prints the fit-quality table. The design's ``[hydro]`` may set ``fit_tol``
+(default 0.01) and ``fit_max_terms`` (multiply-adds per coefficient of one evaluation, default 288).
 """
 
 from __future__ import annotations
@@ -53,9 +54,10 @@ def main(argv=None) -> int:
         table = CoefficientTable.read_csv(table_path)   # fit exactly what is stored
 
     tol = args.tol if args.tol is not None else float(hcfg.get("fit_tol", 0.01))
+    max_terms = int(hcfg.get("fit_max_terms", 288))
     with tqdm(total=len(COEFFICIENTS), desc="fitting", unit="coefficient") as bar:
         surface = fit_response_surface(table, basis.reference_span_m, bool(basis.config.get("symmetric", True)),
-                                       tol=tol, progress=lambda name: bar.update(1))
+                                       tol=tol, max_terms=max_terms, progress=lambda name: bar.update(1))
     fit_path.write_text(json.dumps(surface.to_json(), indent=1) + "\n")
     print(f"wrote {fit_path}  (dense tensor {surface.shape}, {surface.coef.shape[1]} terms)")
     print(surface.report_table)
