@@ -47,7 +47,8 @@ def default_config() -> dict[str, Any]:
             "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
         },
         "stall": {
-            "alpha_deg": 25.0,             # |alpha| beyond this ...
+            "alpha_deg": None,             # |alpha| beyond this (deg; None: the design's stall angle,
+                                           # KiteDesign.stall_alpha_rad, its table's lift maximum) ...
             "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
             "time_s": 3.0,                 # ... for this long ends the episode
         },
@@ -154,7 +155,8 @@ class KiteBatch:
         ep[_envcore.E_SURFACE] = self.surface_limit
         ep[_envcore.E_SEABED] = self.seabed_limit
         ep[_envcore.E_ZONE] = self.margin
-        ep[_envcore.E_STALL_ALPHA] = math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
+        ep[_envcore.E_STALL_ALPHA] = d.stall_alpha_rad if st["alpha_deg"] is None else \
+            math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
         ep[_envcore.E_STALL_SPEED] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
         ep[_envcore.E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
         ep[_envcore.E_TENSION_FRAC] = rw["tension_fraction"]

@@ -9,7 +9,7 @@ body frame at the mass centre, everything the plant needs:
 * displaced volume and its centre from the geometry, or given directly;
 * the 6x6 added-mass matrix from strip theory (``kite_env.added_mass``), or given directly;
 * the tether attachment point that trims the kite at its design angle of attack
-  (``kite_env.trim``), unless the file gives it;
+  (the bridle balance of ``kite_env.balance``), unless the file gives it;
 * the stored response surface (never refitted on load; a stale fit is an error).
 
 ``load_design(name_or_path, **overrides)`` replaces top-level fields of the result; a sub-spec
@@ -36,6 +36,7 @@ from kite_env._config import (
     resolve_config,
 )
 from kite_env.added_mass import strip_theory_added_mass
+from kite_env.balance import ForceBalance
 from kite_env.geometry import Geometry
 from kite_env.hydro import CoefficientTable, ResponseSurface
 from kite_env.massprops import mass_properties
@@ -216,6 +217,29 @@ class KiteDesign:
     def sphere_radius_m(self) -> float:
         """Distance swivel to mass centre with the tether straight along body z, unstretched."""
         return self.tether.length_m + float(np.linalg.norm(self.tether.attachment_m))
+
+    @property
+    def reference_speed_m_s(self) -> float:
+        """The middle of the table's speed range: where trim, glide and stall figures are read."""
+        lo, hi = self.hydro.envelope[2]
+        return 0.5 * (lo + hi)
+
+    @property
+    def balance(self) -> ForceBalance:
+        """Hydrodynamics and turbine per unit dynamic pressure, for trim and stability figures."""
+        return ForceBalance(
+            self.hydro, self.hydro_moment_reference_m, self.reference_span_m, self.reference_chord_m,
+            self.turbine.thrust_coefficient * self.turbine.disc_area_m2 / self.reference_area_m2,
+            self.turbine.position_m,
+            self.damping.pitch_cmq * (-self.reference_chord_m / (2.0 * self.sphere_radius_m)),
+            self.reference_speed_m_s)
+
+    @property
+    def stall_alpha_rad(self) -> float:
+        """Angle of attack of the lift maximum (zero sideslip, yaw rate and rudder, at the reference
+        speed), from the response surface the plant flies; the top of the table's alpha range if
+        the lift does not peak inside it."""
+        return self.hydro.lift_maximum(self.reference_speed_m_s)[0]
 
     def replace(self, **overrides) -> KiteDesign:
         """A copy with top-level fields replaced (sub-specs may be dicts of fields to change)."""
@@ -404,14 +428,12 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
     if "attachment_m" in tecfg:
         attachment = body(tecfg["attachment_m"], "tether.attachment_m")
     else:
-        from kite_env.trim import attachment_for_trim
-
         z_design = check_number("tether.attachment_z_m", tecfg.get("attachment_z_m"), -50.0, 50.0)
         attachment = np.array([0.0, 0.0, z_design - centre[2]])
         for _ in range(4):   # the sphere radius in the trim depends weakly on the attachment itself
             with_attachment = dataclasses.replace(
                 provisional, tether=dataclasses.replace(provisional.tether, attachment_m=attachment))
-            attachment = attachment_for_trim(with_attachment, trim_alpha, z_design - centre[2])
+            attachment = with_attachment.balance.attachment_for_trim(trim_alpha, z_design - centre[2])
     # damping from a damping ratio of the tether's axial mode with the kite's mass along it
     e = np.zeros(6)
     e[2] = 1.0

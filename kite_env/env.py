@@ -118,8 +118,9 @@ class TidalKiteEnv(gym.Env):
 
     Terminated when the kite goes below the seabed limit or above the surface limit, the tension
     exceeds the tether's breaking load, the state is not finite (the last finite state is kept),
-    the kite stalls (|alpha| beyond `stall.alpha_deg`, or slower than `stall.speed_ratio` times
-    the flow, for `stall.time_s`), or the tether is twisted by more than `limits.twist_turns`
+    the kite stalls (|alpha| beyond `stall.alpha_deg`, by default the design's stall angle, the
+    lift maximum of its table, or slower than `stall.speed_ratio` times the flow, for
+    `stall.time_s`), or the tether is twisted by more than `limits.twist_turns`
     (loops flown one way round wind the tether and its power cable up; a figure eight unwinds
     what it winds); `info["termination_reason"]` names it. Truncated after
     `episode_length_s` (`max_episode_steps` = 3000 steps of 0.1 s by default).
