@@ -10,11 +10,13 @@ from kite_env.added_mass import elliptic_e, elliptic_plate_factor, lamb_factors,
 from kite_env.geometry import Geometry
 from kite_env.massprops import mass_properties
 from kite_env.trim import (
+    directional_stability,
+    drag_budget,
     glide_figures,
     loyd_power_w,
     pitch_moment_about_attachment,
+    pitch_stiffness,
     tether_drag_coefficient,
-    turbine_thrust_coefficient,
 )
 
 RHO = 1025.0
@@ -205,10 +207,12 @@ def test_directional_stability_and_rudder_sign(name, designs):
 
 
 def test_deep_green_turbine_is_sized_to_the_optimum(designs):
+    """Loyd's optimum: the turbine's drag is half the rest (kite and tether) at the trim."""
     d = designs["deep_green"]
-    c = d.hydro.coefficients(d.trim_alpha_rad, 0.0, 12.0, 0.0, 0.0)
-    rest = c[0] + tether_drag_coefficient(d)
-    assert turbine_thrust_coefficient(d) == pytest.approx(0.5 * rest, rel=0.35)
+    c = d.hydro.coefficients(d.trim_alpha_rad, 0.0, d.reference_speed_m_s, 0.0, 0.0)
+    rest = c[0] + d.tether.drag_coefficient * d.tether.diameter_m * d.tether.length_m / (4.0 * d.reference_area_m2)
+    turbine = d.turbine.thrust_coefficient * math.pi * d.turbine.diameter_m**2 / 4.0 / d.reference_area_m2
+    assert turbine == pytest.approx(0.5 * rest, rel=0.03)
 
 
 def test_deep_green_is_a_plausible_dg500_class_kite(designs):
@@ -224,3 +228,107 @@ def test_deep_green_is_a_plausible_dg500_class_kite(designs):
     # the faired tether: a round one (Cd 1) would add far more drag than the kite's own
     assert tether_drag_coefficient(d) < 0.05
     assert abs(d.buoyancy_n - d.weight_n) < 0.05 * d.weight_n
+
+
+# --- stall, stability, drag and the flown speed (issue 9) ----------------------------------------
+
+@pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale", "flying_square"])
+def test_the_env_ends_a_stall_at_the_design_stall_angle(name, designs):
+    """The env's stall limit defaults to the design's stall angle (its table's lift maximum); a
+    configured angle replaces it."""
+    from kite_env import _envcore
+    from kite_env.batch import KiteBatch
+
+    d = designs[name]
+    assert math.radians(10.0) <= d.stall_alpha_rad <= math.radians(25.0)
+    alpha = np.linspace(*d.hydro.envelope[0], 4001)
+    cl = d.hydro.coefficients(alpha, 0.0, d.reference_speed_m_s, 0.0, 0.0)[:, 1]
+    assert d.stall_alpha_rad == pytest.approx(alpha[np.argmax(cl)], abs=2 * (alpha[1] - alpha[0]))
+    assert KiteBatch(1, design=name).ep[_envcore.E_STALL_ALPHA] == d.stall_alpha_rad
+    assert KiteBatch(1, design=name, stall={"alpha_deg": 20.0}).ep[_envcore.E_STALL_ALPHA] == math.radians(20.0)
+
+
+def test_design_and_trim_import_without_a_circle():
+    """design.py places the bridle with kite_env.balance and never imports trim; neither module
+    hides an import inside a function."""
+    import ast
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = "import sys, kite_env.design; print('kite_env.trim' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+    folder = Path(__file__).resolve().parent.parent / "kite_env"
+    for module in ("design.py", "trim.py", "balance.py"):
+        tree = ast.parse((folder / module).read_text())
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                inner = [n for n in ast.walk(fn) if isinstance(n, ast.Import | ast.ImportFrom)]
+                assert not inner, (module, fn.name)
+
+
+@pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale"])
+def test_directional_stability_margin_over_the_flown_alpha_range(name, designs):
+    """Cn_beta about the mass centre at least 0.05 /rad from -5 deg to the stall, in the fitted
+    surface the plant flies and in the analysis's own rows (beta +-4 deg, the table's speeds)."""
+    d = designs[name]
+    alpha = np.linspace(math.radians(-5.0), d.stall_alpha_rad, 60)
+    assert np.min(directional_stability(d, alpha)) >= 0.05
+    t = d.hydro.table.to_body_frame()
+    x, y = t.inputs, t.outputs
+    centre = (x[:, 3] == 0.0) & (x[:, 4] == 0.0)
+    for a in np.unique(x[:, 0]):
+        if not math.radians(-5.0) <= a <= d.stall_alpha_rad:
+            continue
+        for v in np.unique(x[:, 2]):
+            at = centre & (x[:, 0] == a) & (x[:, 2] == v)
+            plus, minus = at & np.isclose(x[:, 1], math.radians(4.0)), at & np.isclose(x[:, 1], math.radians(-4.0))
+            if plus.any() and minus.any():
+                cn_beta = (y[plus, 5][0] - y[minus, 5][0]) / math.radians(8.0)
+                assert cn_beta >= 0.05, (math.degrees(a), v, cn_beta)
+
+
+def test_drag_budget_adds_up_to_the_kites_drag(designs):
+    """The analysis's drag of each part at trim (profile drag of every surface and body, the
+    airplane's induced drag) adds up to the table's drag there, as the fitted surface has it."""
+    d = designs["deep_green"]
+    b = drag_budget(d)
+    kite = sum(v for k, v in b["parts"].items() if k not in ("tether", "turbine"))
+    assert kite == pytest.approx(b["kite_cd_surface"], rel=0.02)
+    assert b["parts"]["induced"] > 0.3 * kite            # a wing at CL ~1.1: induced drag is a large share
+    assert b["parts"]["post_stall"] == 0.0               # trim is below the stall
+    assert b["parts"]["turbine"] == pytest.approx(0.5 * (kite + b["parts"]["tether"]), rel=0.03)
+
+
+@pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale"])
+def test_downwash_lowers_the_tails_lift_slope_by_one_minus_d_eps_d_alpha(name, designs):
+    """The analysis's record: with the tail in the wing's downwash its share of CL_alpha is the
+    free-stream share times (1 - d eps/d alpha), the lifting-line slope of the recorded downwash."""
+    d = designs[name]
+    prov = d.hydro.table.provenance
+    dw, free = prov["pitch_stiffness"]["downwash"], prov["pitch_stiffness"]["free_stream_tail"]
+    deps = prov["downwash"]["deps_dalpha"]
+    assert 0.2 < deps < 0.5
+    assert dw["tail_cl_alpha"] == pytest.approx(free["tail_cl_alpha"] * (1.0 - deps), rel=0.1)
+    assert dw["dcm_dalpha"] > free["dcm_dalpha"]             # the tail's stiffness is what falls
+    stiff = pitch_stiffness(d)
+    assert stiff["surface"]["dcm_dalpha_attachment"] < 0.0    # still stable about the bridle
+    # the bridle balance on the record's own numbers puts the attachment where the loader did
+    assert stiff["downwash"]["attachment_x_m"] == pytest.approx(d.tether.attachment_m[0], abs=0.02)
+
+
+def test_deep_green_flies_at_8_to_11_times_the_flow():
+    """The baseline's figure eights at 1.6 m/s: mean apparent speed 8-11 times the flow (a DG500
+    flies near 10 times it)."""
+    from agents import make_agent
+    from kite_env.benchmark import run_episode
+
+    flow = {"speed": 1.6, "direction_deg": 200.0, "turbulence_intensity": 0.08, "water_depth_m": 110.0}
+    r = run_episode(make_agent("baseline", design="deep_green"),
+                    {"design": "deep_green", "flow": flow, "depth": 45.0, "duration_s": 300.0, "seed": 102},
+                    keep_trajectory=True)
+    assert not r["terminated"]
+    tr = r["trajectory"]
+    ratio = np.mean(tr["plant"].loads["speed"][1:] / tr["flow_speed_m_s"][1:])
+    assert 8.0 <= ratio <= 11.0, ratio
