@@ -54,7 +54,7 @@ RUDDER_INPUTS = ("deflection", "angle_of_attack")
 R2_REQUIRED = {"CD": 0.995, "CL": 0.995, "CSF": 0.99, "Croll": 0.99, "Cpitch": 0.995, "Cyaw": 0.99}
 MAX_ORDER = 5                 # Legendre order of beta, speed, yaw rate and rudder
 ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o above it is a cubic
-MAX_ALPHA_SEGMENTS = 16       # B-spline of o - 2 segments (at most this many)
+MAX_ALPHA_SEGMENTS = 20       # B-spline of o - 2 segments (at most this many)
 BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (_core.work_size's 20)
 
 _JIT = {"cache": True, "nogil": True}
