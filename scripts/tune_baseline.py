@@ -7,10 +7,14 @@ The method, which the written config records with its figures:
 1. Identify the turn-rate law ``chi_dot = -c1 v_a (delta - c0)``: constant-rudder circles at three
    flow speeds and six rudder angles in deep water, the steady course rate and apparent speed
    averaged after the transient, ``c1`` and ``c0`` by least squares.
-2. Choose the look-ahead distance and the course PID's gains by a grid search on tuning scenarios
+2. Choose the look-ahead distance, the course PID's gains and the turn-rate authority (the
+   fraction of the rudder's turn rate the course loop may ask for, which bounds the yaw rate
+   ``r b / 2V`` to about ``authority c1 delta_max b / 2``) by a grid search on tuning scenarios
    (flows, depths, directions and seeds of their own, none of the benchmark suites'): the
    configuration with the highest mean power among those that never terminate, complete at
-   least 3 cycles and keep at least ``--clearance`` m inside the seabed and surface limits.
+   least 3 cycles, keep at least ``--clearance`` m inside the seabed and surface limits and spend
+   at most ``--outside`` of the time outside the hydrodynamic table (the model is not valid
+   there; a controller that earns its power there has found a flaw of the model).
 """
 
 from __future__ import annotations
@@ -32,19 +36,35 @@ from kite_env.batch import default_config as env_default_config
 from kite_env.batch import depth_limits
 from kite_env.benchmark import run_episode
 
-TUNING_SCENARIOS = [   # not in any benchmark suite
-    {"flow": {"speed": 1.2, "direction_deg": 15.0, "turbulence_intensity": 0.05, "water_depth_m": 95.0}, "depth": 45.0,
-     "seed": 1001},
-    {"flow": {"speed": 1.8, "direction_deg": 160.0, "turbulence_intensity": 0.08, "shear_exponent": 0.1,
-              "water_depth_m": 110.0}, "depth": 55.0, "seed": 1002},
-    {"flow": {"speed": 2.3, "direction_deg": 280.0, "turbulence_intensity": 0.03, "water_depth_m": 100.0},
-     "depth": 60.0, "seed": 1003},
+# Tuning scenarios, none of any benchmark suite's; water depth and start depth in tether-sphere
+# radii (deep_green's radius 112 m gives 95-110 m of water, as its benchmark scenarios have), so a
+# design with a longer tether gets water it can fly in (the env draws 0.8-1.05 radii)
+TUNING_SCENARIOS = [
+    {"flow": {"speed": 1.2, "direction_deg": 15.0, "turbulence_intensity": 0.05}, "water_radii": 0.85,
+     "depth_radii": 0.40, "seed": 1001},
+    {"flow": {"speed": 1.8, "direction_deg": 160.0, "turbulence_intensity": 0.08, "shear_exponent": 0.1},
+     "water_radii": 0.98, "depth_radii": 0.49, "seed": 1002},
+    {"flow": {"speed": 2.3, "direction_deg": 280.0, "turbulence_intensity": 0.03}, "water_radii": 0.89,
+     "depth_radii": 0.53, "seed": 1003},
+    {"flow": {"speed": 2.5, "direction_deg": 75.0, "turbulence_intensity": 0.08}, "water_radii": 0.89,
+     "depth_radii": 0.40, "seed": 1004},    # the fastest start: the kite reaches 8 times the flow in seconds
 ]
+
+
+def tuning_scenarios(design) -> list[dict]:
+    """The tuning scenarios for a design, depths scaled to its tether sphere."""
+    r = design.sphere_radius_m
+    return [{"design": design.name, "flow": {**sc["flow"], "water_depth_m": round(sc["water_radii"] * r, 1)},
+             "depth": round(sc["depth_radii"] * r, 1), "seed": sc["seed"], "duration_s": 300.0}
+            for sc in TUNING_SCENARIOS]
+
+
 GRID = {                # the look-ahead guidance along the env's reference figure eight
-    "lookahead_deg": (5.0, 8.0, 12.0),
-    "kp": (0.8, 1.5, 2.5),
+    "lookahead_deg": (8.0, 16.0, 24.0),
+    "kp": (0.5, 0.8, 1.5, 2.5),
     "ki": (0.0, 0.1),
-    "kd": (0.0, 0.1, 0.2),
+    "kd": (0.2, 0.6),
+    "authority": (0.6, 0.8, 0.95),
 }
 
 
@@ -72,16 +92,17 @@ def identify_turn_law(design, flows=(1.2, 1.8, 2.4), rudders_deg=(-15, -10, -5, 
     return float(c1), float(c1c0 / c1), r2
 
 
-def score(design, config, clearance_m):
-    """Mean power over the tuning scenarios, or -inf if any terminates or comes too close."""
+def score(design, config, clearance_m, max_outside):
+    """Mean power over the tuning scenarios, or -inf if any terminates, comes too close to a
+    limit or spends more than ``max_outside`` of its time outside the hydrodynamic table."""
     surface, seabed, _ = depth_limits(design, env_default_config()["limits"])
     agent = FigureEightController(design, config)
     powers = []
-    for sc in TUNING_SCENARIOS:
-        r = run_episode(agent, {**sc, "design": design.name, "duration_s": 300.0})
+    for sc in tuning_scenarios(design):
+        r = run_episode(agent, sc)
         too_close = (r["min_depth_m"] < surface + clearance_m
                      or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m)
-        if r["terminated"] or too_close or r["cycles"] < 3:
+        if r["terminated"] or too_close or r["cycles"] < 3 or r["envelope_exceeded_fraction"] > max_outside:
             return -math.inf, r
         powers.append(r["mean_power_w"])
     return float(np.mean(powers)), None
@@ -91,6 +112,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("design")
     ap.add_argument("--clearance", type=float, default=2.0, help="m kept inside the depth limits")
+    ap.add_argument("--outside", type=float, default=0.1, help="largest fraction of time outside the table")
     ap.add_argument("--quick", action="store_true", help="a coarser grid (for trying the script)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -105,7 +127,7 @@ def main(argv=None) -> int:
     combos = list(itertools.product(*grid.values()))
     for values in tqdm(combos, desc="grid search", unit="config"):
         cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "guidance": "lookahead"}
-        s, _ = score(design, cfg, args.clearance)
+        s, _ = score(design, cfg, args.clearance, args.outside)
         if s > best:
             best, best_cfg = s, cfg
     if best_cfg is None:
@@ -116,13 +138,13 @@ def main(argv=None) -> int:
     tuning = (f"scripts/tune_baseline.py {args.design}{' --quick' if args.quick else ''}: turn-rate law from 18 "
               f"constant-rudder circles (R^2 {r2:.3f}); grid of {len(combos)} over {', '.join(keys)} on "
               f"{len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, {args.clearance:g} m inside "
-              f"the limits), best mean power {best / 1e3:.0f} kW; {minutes:.1f} min")
+              f"the limits, <= {args.outside:.0%} outside the table), best mean power {best / 1e3:.0f} kW; "
+              f"{minutes:.1f} min")
     lines = [f"# Baseline figure-eight controller of {design.name}, written by scripts/tune_baseline.py.",
              f"# {tuning}", 'mode = "figure_eight"', 'guidance = "lookahead"']
     for k in ("c1", "c0", *keys):
         lines.append(f"{k} = {best_cfg[k]:.6g}")
-    for k in ("window", "authority"):
-        lines.append(f"{k} = {defaults[k]:.6g}")
+    lines.append(f"window = {defaults['window']:.6g}")
     lines.append(f'tuning = "{tuning}"')
     out = args.out or Path(configs_dir()) / "baseline" / f"{design.name}.toml"
     out.write_text("\n".join(lines) + "\n")
