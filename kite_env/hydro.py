@@ -624,8 +624,8 @@ def select_shared_shape(basis: _FitBasis, y: np.ndarray, symmetric: bool, max_or
     becomes a spline with as many segments as the table's alpha levels identify (two levels per
     segment, :func:`max_alpha_order`): segments cost no evaluation, only storage; the spline must
     lower the score by ``tol`` of itself. Growth alone fills the budget with its first choices,
-    so it is followed by exchanges (one or two inputs' orders up by one and another's down by
-    one; a spline alpha keeps its segments), the one lowering the score
+    so it is followed by exchanges (one input's order up by one and another's down by one; a
+    spline alpha keeps its segments), the one lowering the score
     most taken while it lowers it by ``tol`` of itself, growth tried again after each. The search
     stops at round-off.
     """
@@ -677,10 +677,10 @@ def select_shared_shape(basis: _FitBasis, y: np.ndarray, symmetric: bool, max_or
             _, orders, current = best
         best = None
         fixed = {0} if is_spline(orders[0] + 1) else set()
-        for up in itertools.chain(((v,) for v in range(5)), itertools.combinations(range(5), 2)):
+        for up in ((v,) for v in range(5)):
             for down in range(5):
                 o = tuple(orders[w] + (1 if w in up else 0) - (1 if w == down else 0) for w in range(5))
-                if down in up or fixed & ({down} | set(up)) or not feasible(o) or is_spline(o[0] + 1) != bool(fixed):
+                if down in up or fixed & ({down, *up}) or not feasible(o) or is_spline(o[0] + 1) != bool(fixed):
                     continue
                 p = press(o)
                 gain = score(current) - score(p)

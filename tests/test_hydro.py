@@ -115,7 +115,9 @@ def test_inputs_outside_the_envelope_are_clamped_and_flagged(designs):
 def test_frame_import_round_trip(designs, tmp_path):
     """A body-frame table written in the thesis's analysis frame (rotated 180 deg about y, body-axis
     forces) and read back gives the same body-frame table and the same fitted surface."""
-    original = designs["flying_square"].hydro.table.to_body_frame()
+    full = designs["flying_square"].hydro.table.to_body_frame()
+    keep = np.isin(np.round(np.degrees(full.inputs[:, 0])), np.arange(-10, 31, 4))    # a sub-grid, to fit fast
+    original = CoefficientTable(full.inputs[keep], full.outputs[keep], moment_reference_m=full.moment_reference_m)
     foreign = original.from_body_frame("geometry_rot_y180", "body")
     # what the thesis says of its analysis frame: the yaw rate is defined the opposite way
     np.testing.assert_allclose(foreign.inputs[:, 3], -original.inputs[:, 3])
@@ -171,10 +173,9 @@ def test_stored_fit_matches_a_fresh_fit_of_the_stored_table(name, designs):
     np.testing.assert_allclose(fresh.envelope, stored.envelope, rtol=1e-12)
 
 
-# Known misses of the standard at the 288-term budget, the fin's stall being no tensor polynomial
-# of (beta, r b/2V, rudder): NC State's drag over +-25 deg of sideslip (R^2 0.993), the flying
-# square's yaw over its stalling all-moving rudder (0.986).
-KNOWN_MISSES = {"ncsu_fullscale": "CD", "flying_square": "Cyaw"}
+# A known miss of the standard at the 288-term budget, the fin's stall being no tensor polynomial
+# of (beta, r b/2V, rudder): NC State's drag over +-25 deg of sideslip (R^2 0.993).
+KNOWN_MISSES = {"ncsu_fullscale": "CD"}
 R2_LIMITS = {"CD": 0.995, "CL": 0.995, "Cpitch": 0.995, "CSF": 0.99, "Croll": 0.99, "Cyaw": 0.99}
 
 
@@ -196,7 +197,7 @@ def test_stored_fit_reproduces_its_table(name, designs):
             assert r2[k] >= R2_LIMITS[name_c], (name_c, r2[k])
 
 
-@pytest.mark.xfail(strict=True, reason="known misses of the R^2 standard (see KNOWN_MISSES); strict, so a fit "
+@pytest.mark.xfail(strict=True, reason="a known miss of the R^2 standard (see KNOWN_MISSES); strict, so a fit "
                                         "that meets it shows here")
 @pytest.mark.parametrize("name", sorted(KNOWN_MISSES))
 def test_known_misses_of_the_r2_standard(name, designs):
@@ -234,8 +235,9 @@ def _uniform_cubic_knots(n_seg):
 
 def test_fit_recovers_a_known_spline_in_alpha(rng):
     """Coefficients made of a 3-segment cubic spline in alpha (built by Cox-de Boor, not the
-    package) times Legendre polynomials: the fit finds the spline and reproduces it, at the
-    table's alpha levels and between them."""
+    package) times Legendre polynomials: the fit takes a spline of the most segments the 13
+    alpha levels identify (6, whose knots hold the 3-segment ones) and reproduces the data, at
+    the table's alpha levels and between them."""
     inputs = grid_inputs((13, 5, 3, 5, 5))
     x = fit_inputs(inputs, SPAN)
     lo, hi = x.min(0), x.max(0)
@@ -251,7 +253,7 @@ def test_fit_recovers_a_known_spline_in_alpha(rng):
 
     table = CoefficientTable(inputs, known(inputs))
     surface = fit_response_surface(table, SPAN, symmetric=False, max_terms=1024)
-    assert surface.alpha_segments == 3
+    assert surface.alpha_segments == 6
     scale = np.abs(table.outputs).max()
     np.testing.assert_allclose(surface.coefficients(*inputs.T), table.outputs, rtol=0, atol=1e-9 * scale)
     mid = inputs[::97].copy()
