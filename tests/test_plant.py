@@ -158,13 +158,16 @@ def test_euler_and_quaternion_propagation_agree_away_from_90_deg_pitch():
     ref = euler_reference(plant, x0, rudder, dt, steps)
     assert np.max(np.abs(ref[:, 10])) < math.radians(60)        # far from the singularity
     x = x0.copy()
+    flown = 0.0
     for k in range(steps):
+        p = x[3:6].copy()
         x = plant.step(k * dt, x, rudder, dt)
+        flown += float(np.linalg.norm(x[3:6] - p))
         if k % 50 == 49:
             np.testing.assert_allclose(x[3:6], ref[k + 1, 3:6], atol=2e-3)
             wrapped = (quaternion_to_euler(x[9:13]) - ref[k + 1, 9:12] + math.pi) % (2 * math.pi) - math.pi
             np.testing.assert_allclose(wrapped, 0.0, atol=1e-4)
-    assert np.linalg.norm(x[3:6] - x0[3:6]) > 50.0               # it flew
+    assert flown > 50.0               # it flew (a tight circle may end near its start: distance flown, not displacement)
 
 
 def test_quaternion_plant_flies_through_90_deg_pitch():
