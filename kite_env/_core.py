@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from kite_env import contact
 from kite_env.flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
 from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
@@ -55,10 +56,12 @@ P_ACT_TAU, P_ACT_RATE, P_ACT_MAX = 123, 124, 125     # rudder actuator
 P_H_MAX = 126         # longest substep, s (from the tether's axial period, or given)
 P_RATE_PER_SPEED = 127    # stiffest eigenvalue per unit apparent speed, 1/m (0: fixed substep)
 P_MARGIN = 128        # |lambda h| allowed to RK4
-P_SIZE = 129
+P_F_CONTACT = 129     # seabed contact on
+P_CONTACT = 130       # the contact block (layout kite_env.contact.C_*)
+P_SIZE = P_CONTACT + contact.BLOCK_SIZE
 
 FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
-               "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP}
+               "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP, "contact": P_F_CONTACT}
 
 # --- loads (aux) layout ------------------------------------------------------------------------
 A_TENSION, A_LENGTH, A_LDOT = 0, 1, 2
@@ -74,9 +77,11 @@ A_BUOY = 39
 A_TURB = 45
 A_DAMP = 51
 A_INERTIAL = 57       # 6: -C_RB nu - C_A nu_r + M_A [a_c; 0]
-A_SIZE = 63
+A_CONTACT = 63        # 6: seabed contact force and moment, body frame
+A_CONTACT_NORMAL = 69     # total normal force of the seabed on the kite, N
+A_SIZE = 70
 LOAD_SOURCES = {"hydro": A_HYDRO, "tether": A_TETHER, "gravity": A_GRAV, "buoyancy": A_BUOY,
-                "turbine": A_TURB, "damping": A_DAMP}
+                "turbine": A_TURB, "damping": A_DAMP, "contact": A_CONTACT}
 
 # per-kite scratch of one RK4 step: k1..k4, the stage state, then the surface's scratch
 W_RK4 = 5 * 13
@@ -179,6 +184,19 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
     mx += bmx
     my += bmy
     mz += bmz
+
+    # --- seabed contact (kite_env.contact): normal force and friction at the kite's lowest points
+    sfx = sfy = sfz = smx = smy = smz = s_normal = 0.0
+    if prm[P_F_CONTACT] != 0.0:
+        sfx, sfy, sfz, smx, smy, smz, s_normal = contact.contact_t(x, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                                                                   prm, P_CONTACT)
+    fx += sfx
+    fy += sfy
+    fz += sfz
+    mx += smx
+    my += smy
+    mz += smz
+    # --- end of seabed contact
 
     # tether: damped spring from the swivel (origin) to the attachment point, a string
     tx, ty, tz = prm[P_RT], prm[P_RT + 1], prm[P_RT + 2]
@@ -342,6 +360,8 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, knots, sv, st, sh, xd
         _put6(aux, A_TURB, ufx, ufy, ufz, umx, umy, umz)
         _put6(aux, A_DAMP, 0.0, 0.0, 0.0, dmx, dmy, 0.0)
         _put6(aux, A_INERTIAL, g0, g1, g2, g3, g4, g5)
+        _put6(aux, A_CONTACT, sfx, sfy, sfz, smx, smy, smz)
+        aux[A_CONTACT_NORMAL] = s_normal
 
 
 @njit(**_JIT)
@@ -511,4 +531,8 @@ def pack_parameters(design, forces, h_max_s: float = math.inf, rate_per_speed: f
     prm[P_H_MAX] = h_max_s
     prm[P_RATE_PER_SPEED] = rate_per_speed
     prm[P_MARGIN] = margin
+    if design.contact is not None:
+        prm[P_CONTACT:P_SIZE] = contact.pack_contact(design.contact)
+    else:
+        prm[P_F_CONTACT] = 0.0
     return prm

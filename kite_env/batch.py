@@ -19,7 +19,7 @@ from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import FLOW_ROW_SIZE, TidalFlow
 from kite_env.path import FigureEight
-from kite_env.plant import KitePlant, initial_state
+from kite_env.plant import FORCE_SOURCES, KitePlant, initial_state
 
 
 def default_config() -> dict[str, Any]:
@@ -145,7 +145,8 @@ class KiteBatch:
         self.path_height_deg = check_number("path.height_deg", cfg["path"]["height_deg"], 0.5, 80.0)
         self.path_placement = check_choice("path.placement", cfg["path"]["placement"], ("low", "centre"))
 
-        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
+        # no seabed contact: an episode ends at the seabed limit, above it
+        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
         self.prm = self.plant.prm
         self.hydro_arrays = self.plant.hydro_arrays
         ep = np.zeros(_envcore.E_SIZE)

@@ -10,6 +10,7 @@ body frame at the mass centre, everything the plant needs:
 * the 6x6 added-mass matrix from strip theory (``kite_env.added_mass``), or given directly;
 * the tether attachment point that trims the kite at its design angle of attack
   (``kite_env.trim``), unless the file gives it;
+* the seabed contact points and springs (``kite_env.contact``, section ``[contact]``);
 * the stored response surface (never refitted on load; a stale fit is an error).
 
 ``load_design(name_or_path, **overrides)`` replaces top-level fields of the result; a sub-spec
@@ -36,6 +37,7 @@ from kite_env._config import (
     resolve_config,
 )
 from kite_env.added_mass import strip_theory_added_mass
+from kite_env.contact import ContactSpec, contact_from_config
 from kite_env.geometry import Geometry
 from kite_env.hydro import CoefficientTable, ResponseSurface
 from kite_env.massprops import mass_properties
@@ -152,6 +154,7 @@ class KiteDesign:
     mass_breakdown: tuple = ()
     mass_centre_design_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     source: str = ""
+    contact: ContactSpec | None = None       # seabed contact points and springs (kite_env.contact)
 
     def __post_init__(self):
         for name in ("inertia_kg_m2", "added_mass", "centre_of_volume_m", "hydro_moment_reference_m",
@@ -181,6 +184,8 @@ class KiteDesign:
         self.rudder.validate()
         self.turbine.validate()
         self.damping.validate()
+        if self.contact is not None:
+            self.contact.validate()
 
     @property
     def inertia_realizable(self) -> bool:
@@ -418,4 +423,5 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
     m_axial = float(1.0 / (e @ np.linalg.solve(provisional.mass_matrix, e)))
     damping_c = 2.0 * zeta * math.sqrt(tether_args["stiffness_n_per_m"] * m_axial)
     tether = TetherSpec(attachment_m=attachment, **{**tether_args, "damping_n_s_per_m": damping_c})
-    return dataclasses.replace(provisional, tether=tether)
+    design = dataclasses.replace(provisional, tether=tether)
+    return dataclasses.replace(design, contact=contact_from_config(cfg.get("contact", {}), design))

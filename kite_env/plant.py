@@ -17,7 +17,7 @@ from kite_env.design import KiteDesign, load_design
 from kite_env.flow import TidalFlow
 from kite_env.frames import euler_to_quaternion, euler_to_quaternion_t, rotation_matrix, rotation_t
 
-FORCE_SOURCES = ("hydro", "tether", "gravity", "buoyancy", "turbine", "damping")
+FORCE_SOURCES = ("hydro", "tether", "gravity", "buoyancy", "turbine", "damping", "contact")
 STATE_NAMES = ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")
 
 
@@ -275,6 +275,7 @@ def loads_dict(aux: np.ndarray, x: np.ndarray, water_depth_m: float) -> dict:
         "shaft_power_w": float(aux[c.A_POWER_SHAFT]),
         "hub_speed_m_s": float(aux[c.A_HUB_SPEED]),
         "hydro_envelope_exceeded": bool(aux[c.A_CLAMPED] != 0.0),
+        "contact_normal_n": float(aux[c.A_CONTACT_NORMAL]),
         "rudder_input": float(aux[c.A_RUDDER_INPUT]),
         "flow_ned": aux[c.A_VC:c.A_VC + 3].copy(),
         "coefficients": aux[c.A_COEF:c.A_COEF + 6].copy(),

@@ -3,7 +3,9 @@
 A controller here is any callable ``(t, x, loads) -> rudder command (rad)``; the command goes
 through the design's rudder actuator. What the simulation cannot hide is recorded as an event
 of the trajectory (and stops the run if listed in ``stop_on``): a non-finite state, the kite
-leaving the water through the seabed or the surface, the tether over its breaking load.
+leaving the water through the seabed (its mass centre below it) or the surface, the tether over
+its breaking load; and, as information, the kite touching the seabed (``seabed_contact``, with
+the plant's contact force on).
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ from kite_env import _core
 from kite_env.frames import quaternion_to_euler, rotation_t, sphere_coordinates_t, sphere_rates_t
 from kite_env.plant import KitePlant, check_state, loads_dict
 
-EVENTS = ("non_finite", "seabed", "surface", "tether_over_breaking_load")
+EVENTS = ("non_finite", "seabed", "surface", "tether_over_breaking_load", "seabed_contact")
 SCALAR_LOADS = {
     "tension_n": _core.A_TENSION, "tether_length_m": _core.A_LENGTH, "tether_rate_m_s": _core.A_LDOT,
     "alpha": _core.A_ALPHA, "beta": _core.A_BETA, "speed": _core.A_SPEED, "qbar_pa": _core.A_QBAR,
     "power_w": _core.A_POWER, "shaft_power_w": _core.A_POWER_SHAFT, "hub_speed_m_s": _core.A_HUB_SPEED,
     "hydro_envelope_exceeded": _core.A_CLAMPED, "rudder_input": _core.A_RUDDER_INPUT,
+    "contact_normal_n": _core.A_CONTACT_NORMAL,
 }
 
 
@@ -150,6 +153,9 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
                 found.append(("seabed", f"the kite is {xs[k, 5]:.2f} m below the seabed"))
             if xs[k, 5] + water < 0.0:
                 found.append(("surface", f"the kite is {-(xs[k, 5] + water):.2f} m above the surface"))
+            if aux[k, _core.A_CONTACT_NORMAL] > 0.0:
+                found.append(("seabed_contact", f"the kite touches the seabed (normal force "
+                                                f"{aux[k, _core.A_CONTACT_NORMAL] / 1e3:.2f} kN)"))
             if aux[k, _core.A_TENSION] > breaking:
                 found.append(("tether_over_breaking_load",
                               f"tension {aux[k, _core.A_TENSION] / 1e3:.0f} kN over the breaking load "

@@ -229,9 +229,10 @@ def test_constant_rudder_settles_to_a_steady_circle_over_30_minutes():
     A kite circling at a fixed rudder is advected by the flow's component along the tether sphere,
     ``V sin(elevation)`` towards the wind window's centre, until its circle is centred there: the
     circle settles around azimuth 0, elevation 0. For a swivel on the seabed that centre lies in the
-    seabed plane, so this run ignores the seabed (recorded as an event, not a stop).
+    seabed plane, so this run has no seabed contact and ignores the seabed (recorded as an event, not a stop).
     """
-    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0))
+    no_seabed = [f for f in FORCE_SOURCES if f != "contact"]
+    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0), forces=no_seabed)
     traj = simulate(plant, plant.initial_state(250.0), lambda t, x, loads: math.radians(15.0), 1800.0, stop_on=())
     assert traj.t[-1] == pytest.approx(1800.0)
     assert np.all(np.isfinite(traj.x))
@@ -249,10 +250,11 @@ def test_constant_rudder_settles_to_a_steady_circle_over_30_minutes():
 
 def test_flying_square_drifts_through_slack_water_and_restarts():
     """Thesis fig 7.4: sinusoidal flow from its maximum through slack to its maximum the other way,
-    rudder fixed at 20 deg: the square follows the flow through slack and flies again."""
+    rudder fixed at 20 deg: the square follows the flow through slack and flies again. The thesis's
+    simulator had no seabed and neither has this run (with it: tests/test_contact.py)."""
     flow = TidalFlow(speed=0.0, amplitude=1.0, period_s=600.0, phase_deg=90.0, direction_deg=0.0,
                      ebb_direction_deg=180.0, water_depth_m=40.0)
-    plant = KitePlant("flying_square", flow)
+    plant = KitePlant("flying_square", flow, forces=[f for f in FORCE_SOURCES if f != "contact"])
     traj = simulate(plant, plant.initial_state(22.0), lambda t, x, loads: math.radians(20.0), 330.0, stop_on=())
     L = traj.loads
     t = traj.t
@@ -344,7 +346,8 @@ def test_bad_input_is_named():
 
 def test_simulate_reports_leaving_the_water_and_tether_overload():
     design = load_design("deep_green", tether={"breaking_load_n": 2e5})
-    plant = KitePlant(design, TidalFlow(speed=1.6, water_depth_m=100.0))
+    plant = KitePlant(design, TidalFlow(speed=1.6, water_depth_m=100.0),       # no contact: it can leave the water
+                      forces=[f for f in FORCE_SOURCES if f != "contact"])
     traj = simulate(plant, plant.initial_state(50.0), lambda t, x, loads: math.radians(15.0), 300.0)
     overload = traj.event("tether_over_breaking_load")
     assert overload is not None and overload["count"] > 1
