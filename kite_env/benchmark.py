@@ -27,6 +27,7 @@ import numpy as np
 
 from kite_env._config import load_toml, resolve_config
 from kite_env.env import TidalKiteEnv
+from kite_env.executor import get_executor
 from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
 from kite_env.trim import glide_figures, loyd_power_w
@@ -215,15 +216,21 @@ def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: f
 
 
 def run_suite(agent, suite: str | Path | Iterable[dict], progress: Callable | None = None,
-              keep_trajectories: bool = False) -> list[dict]:
-    """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios)."""
+              keep_trajectories: bool = False, executor=None) -> list[dict]:
+    """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios).
+
+    ``executor`` says where the episodes run (:mod:`kite_env.executor`: local processes by default,
+    ``"serial"``, ``"ray"``); each episode gets its own copy of ``agent``, so the results are the
+    same bits whatever the executor. ``progress(scenario)`` is called as each one completes.
+    """
     scenarios = load_suite(suite) if isinstance(suite, str | Path) else [check_scenario(dict(s)) for s in suite]
-    results = []
-    for sc in scenarios:
-        results.append(run_episode(agent, sc, keep_trajectory=keep_trajectories))
-        if progress is not None:
-            progress(sc)
-    return results
+    return get_executor(executor).map(_suite_episode, agent, [(sc, keep_trajectories) for sc in scenarios],
+                                      None if progress is None else lambda i: progress(scenarios[i]))
+
+
+def _suite_episode(agent, item: tuple[dict, bool]) -> dict[str, Any]:
+    scenario, keep_trajectory = item
+    return run_episode(agent, scenario, keep_trajectory=keep_trajectory)
 
 
 AGGREGATE = ("mean_power_w", "loyd_efficiency", "cycles", "path_error_rms_deg", "peak_tension_n",
