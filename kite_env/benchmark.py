@@ -250,3 +250,7 @@ def aggregate(results: list[dict]) -> dict[str, Any]:
     out["termination_reasons"] = reasons
     out["scenarios"] = len(results)
     return out
+
+
+# the power curve is a sweep of this harness's episodes; it lives in kite_env.energy
+from kite_env.energy import power_curve  # noqa: E402, F401

@@ -3,10 +3,12 @@
 ``v_c(t, p)`` in NED is a pure function of time and place given the seed, so RK4 stages, replays
 and the vector env agree:
 
-* tidal speed ``s(t) = speed + amplitude sin(2 pi t / period + phase)``, signed: the water flows
-  towards ``direction_deg`` (flood) while ``s >= 0`` and towards ``ebb_direction_deg`` while
-  ``s < 0`` (two angles, as in the thesis), or speed and direction from a site table over time and
-  height (bilinear);
+* tidal speed ``s(t) = speed + amplitude sin(2 pi t / period + phase)
+  + s2_amplitude sin(2 pi t / s2_period + s2_phase)``, signed: the water flows towards
+  ``direction_deg`` (flood) while ``s >= 0`` and towards ``ebb_direction_deg`` while ``s < 0``
+  (two angles, as in the thesis). The first constituent is M2 by default, the optional second
+  S2, whose beat with M2 is the spring-neap cycle (14.77 days). Or speed and direction from a
+  site table over time and height (bilinear);
 * shear with height ``h`` above the seabed (z = 0; the surface is z = -water_depth_m), a power
   law ``(h / h_ref)^shear_exponent`` with ``h_ref`` the surface by default, so ``speed`` is the
   surface speed; ``h`` is held within [0.5 m, water depth];
@@ -36,7 +38,8 @@ F_MEAN, F_AMP, F_OMEGA, F_PHASE = 0, 1, 2, 3
 F_FLOOD_C, F_FLOOD_S, F_EBB_C, F_EBB_S = 4, 5, 6, 7
 F_SHEAR, F_HREF, F_DEPTH, F_TI = 8, 9, 10, 11
 F_KNOT_DT, F_KNOT_N, F_SITE = 12, 13, 14
-FLOW_ROW_SIZE = 15
+F_AMP2, F_OMEGA2, F_PHASE2 = 15, 16, 17      # the second tidal constituent (S2: spring-neap)
+FLOW_ROW_SIZE = 18
 
 TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
@@ -133,8 +136,9 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
             speed_h = 0.0
     else:                                           # the direction is fixed between the tides
         ph = row[F_OMEGA] * t + row[F_PHASE]
-        s = row[F_MEAN] + row[F_AMP] * math.sin(ph)
-        s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
+        ph2 = row[F_OMEGA2] * t + row[F_PHASE2]
+        s = row[F_MEAN] + row[F_AMP] * math.sin(ph) + row[F_AMP2] * math.sin(ph2)
+        s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph) + row[F_AMP2] * row[F_OMEGA2] * math.cos(ph2)
         if s >= 0.0:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
         else:
@@ -225,14 +229,11 @@ class SiteTable:
 
     @classmethod
     def read_csv(cls, path) -> SiteTable:
-        """A CSV with columns ``time_s, height_m, speed_m_s, direction_deg`` on a full grid."""
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, comments="#")
-        t, h = np.unique(data[:, 0]), np.unique(data[:, 1])
-        if len(data) != t.size * h.size:
-            raise ValueError(f"{path}: rows must cover the full time x height grid ({t.size} x {h.size})")
-        order = np.lexsort((data[:, 1], data[:, 0]))
-        d = data[order]
-        return cls(t, h, d[:, 2].reshape(t.size, h.size), d[:, 3].reshape(t.size, h.size))
+        """A CSV with columns ``time_s, height_m, speed_m_s, direction_deg`` on a full grid, checked
+        row by row (:func:`kite_env.site.read_site_table`)."""
+        from kite_env.site import read_site_table
+
+        return read_site_table(path)
 
     def velocity_grid(self) -> np.ndarray:
         """North/east components on the grid, shape (nt, nh, 2)."""
@@ -246,7 +247,8 @@ class TidalFlow:
     Arguments (SI, angles in degrees): ``speed`` mean (surface) speed, m/s, signed;
     ``direction_deg`` flood direction (towards, 0 = north, 90 = east); ``ebb_direction_deg`` (default
     the opposite of the flood); ``amplitude`` tidal amplitude, m/s; ``period_s`` tidal period (M2
-    44 714 s); ``phase_deg``; ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
+    44 714 s); ``phase_deg``; ``s2_amplitude``, ``s2_period_s`` (S2 43 200 s), ``s2_phase_deg`` a
+    second constituent (the spring-neap modulation); ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
     ``shear_reference_height_m`` (default the surface); ``turbulence_intensity`` (0..0.5);
     ``turbulence_time_s`` integral time scale; ``seed`` of the turbulence; ``water_depth_m``;
     ``site`` a :class:`SiteTable` replacing speed, direction and tide.
@@ -258,6 +260,7 @@ class TidalFlow:
 
     def __init__(self, speed: float = 1.6, direction_deg: float = 0.0, ebb_direction_deg: float | None = None,
                  amplitude: float = 0.0, period_s: float = 44714.0, phase_deg: float = 0.0,
+                 s2_amplitude: float = 0.0, s2_period_s: float = 43200.0, s2_phase_deg: float = 0.0,
                  shear_exponent: float = 0.0, shear_reference_height_m: float | None = None,
                  turbulence_intensity: float = 0.0, turbulence_time_s: float = 10.0, seed: int | None = 0,
                  water_depth_m: float = 100.0, site: SiteTable | None = None):
@@ -268,6 +271,9 @@ class TidalFlow:
         self.amplitude = check_number("flow.amplitude", amplitude, 0.0, 5.0)
         self.period_s = check_number("flow.period_s", period_s, 1.0, 1e7)
         self.phase_deg = check_number("flow.phase_deg", phase_deg, -360.0, 360.0)
+        self.s2_amplitude = check_number("flow.s2_amplitude", s2_amplitude, 0.0, 5.0)
+        self.s2_period_s = check_number("flow.s2_period_s", s2_period_s, 1.0, 1e7)
+        self.s2_phase_deg = check_number("flow.s2_phase_deg", s2_phase_deg, -360.0, 360.0)
         self.shear_exponent = check_number("flow.shear_exponent", shear_exponent, 0.0, 1.0)
         self.water_depth_m = check_number("flow.water_depth_m", water_depth_m, 5.0, 1000.0)
         href = self.water_depth_m if shear_reference_height_m is None else shear_reference_height_m
@@ -306,6 +312,9 @@ class TidalFlow:
         row[F_AMP] = self.amplitude
         row[F_OMEGA] = 2.0 * math.pi / self.period_s
         row[F_PHASE] = math.radians(self.phase_deg)
+        row[F_AMP2] = self.s2_amplitude
+        row[F_OMEGA2] = 2.0 * math.pi / self.s2_period_s
+        row[F_PHASE2] = math.radians(self.s2_phase_deg)
         fl, eb = math.radians(self.direction_deg), math.radians(self.ebb_direction_deg)
         row[F_FLOOD_C], row[F_FLOOD_S] = math.cos(fl), math.sin(fl)
         row[F_EBB_C], row[F_EBB_S] = math.cos(eb), math.sin(eb)
@@ -352,6 +361,7 @@ class TidalFlow:
 
     def __repr__(self) -> str:
         return (f"TidalFlow(speed={self.speed}, direction_deg={self.direction_deg}, amplitude={self.amplitude}, "
+                f"s2_amplitude={self.s2_amplitude}, "
                 f"shear_exponent={self.shear_exponent}, turbulence_intensity={self.turbulence_intensity}, "
                 f"water_depth_m={self.water_depth_m}, site={'yes' if self.site else None})")
 
