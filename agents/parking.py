@@ -7,13 +7,14 @@ tidal cycle (``kite_env.tidal``) parks the kite:
 1. the buoyancy control floods a ballast tank until the kite weighs ``net_weight_fraction`` of
    its weight in water. It is modelled as lost buoyancy, the naval architect's way with a flooded
    compartment: the tank's volume stops displacing water, the mass and inertia stay;
-2. the kite is steered level out to the edge of the flow window (course +-90 deg on the tether
-   sphere, away from its centre): there the flow runs along the sphere and no longer drives the
-   kite, which slows to the speed of the flow. Centring the rudder in crosswind flight instead
-   sends the kite straight on, up to near the surface on an up-going leg, and glides it into the
-   seabed at several metres a second. Once slow (or touching the seabed) the rudder is centred and
-   the kite sinks onto the seabed, where it rests on the plant's seabed contact
-   (``kite_env.contact``) through slack water;
+2. the kite is levelled out (course +-90 deg on the tether sphere, the way it already heads
+   sideways: the shorter turn) and flown level to the edge of the flow window, where the flow runs
+   along the sphere and no longer drives the kite, which slows towards the speed of the flow.
+   Centring the rudder in crosswind flight instead sends the kite straight on, twice as high on
+   an up-going leg (towards the surface) and gliding into the seabed at metres a second on a
+   down-going one. Once slow (under ``slow_speed_ratio`` times the flow) or touching the seabed,
+   the rudder is centred, and the kite sinks onto the seabed, where it rests on the plant's seabed
+   contact (``kite_env.contact``) through slack water;
 3. when the tide is back above the launch speed the supervisor relaunches it: the ballast is blown
    and the next flight starts from the flow-dependent initiation (thesis 6.3.1).
 
@@ -35,16 +36,17 @@ import math
 from agents.baseline import baseline_config
 from kite_env._config import check_number, merge_config
 from kite_env.design import KiteDesign, load_design
-from kite_env.frames import rotation_t, sphere_coordinates_t, sphere_rates_t
+from kite_env.frames import rotation_t, sphere_rates_t
 
 
 def default_config() -> dict:
     return {
         "net_weight_fraction": 0.05,     # weight in water when parked, as a fraction of the kite's weight
-        "edge_course_deg": 90.0,         # fly towards the window's edge: the course from "up", away from its centre
+        "level_course_deg": 90.0,        # the course flown (from "up"), to the side the kite heads
         "kp": 0.5,                       # 1/s, desired turn rate per rad of course error
         "authority": 0.95,               # fraction of the rudder used
-        "slow_speed_m_s": 0.5,           # apparent speed below which (or on the seabed) the rudder is centred
+        "slow_speed_ratio": 2.0,         # apparent speed over flow speed below which (or on the seabed) the rudder
+                                         # is centred
     }
 
 
@@ -57,10 +59,10 @@ class SeabedParking:
         c = self.config
         self.net_weight_fraction = check_number("parking.net_weight_fraction", c["net_weight_fraction"], 0.0, 1.0,
                                                 lo_open=True)
-        self.edge_course = math.radians(check_number("parking.edge_course_deg", c["edge_course_deg"], 0.0, 180.0))
+        self.level_course = math.radians(check_number("parking.level_course_deg", c["level_course_deg"], 0.0, 180.0))
         self.kp = check_number("parking.kp", c["kp"], 0.0, 10.0)
         self.authority = check_number("parking.authority", c["authority"], 0.0, 1.0, lo_open=True)
-        self.slow_speed = check_number("parking.slow_speed_m_s", c["slow_speed_m_s"], 0.0, 10.0)
+        self.slow_speed_ratio = check_number("parking.slow_speed_ratio", c["slow_speed_ratio"], 0.0, 100.0)
         law = baseline_config(self.design.name)
         self.c1, self.c0 = float(law["c1"]), float(law["c0"])
 
@@ -82,16 +84,15 @@ class SeabedParking:
     def __call__(self, t: float, x, loads: dict) -> float:
         """Rudder (rad): level out to the window's edge, centred once slow or on the seabed."""
         speed = loads["speed"]
-        flow = loads["flow_ned"]
-        if speed < self.slow_speed or loads["contact_normal_n"] > 0.0 or math.hypot(flow[0], flow[1]) < 1e-6:
+        flow_speed = math.hypot(loads["flow_ned"][0], loads["flow_ned"][1])
+        if speed < self.slow_speed_ratio * flow_speed or loads["contact_normal_n"] > 0.0 or flow_speed < 1e-6:
             return 0.0
-        fc, fs = flow[0] / math.hypot(flow[0], flow[1]), flow[1] / math.hypot(flow[0], flow[1])
+        fc, fs = loads["flow_ned"][0] / flow_speed, loads["flow_ned"][1] / flow_speed
         r = rotation_t(x[9], x[10], x[11], x[12])
         v = (r[0] * x[0] + r[1] * x[1] + r[2] * x[2], r[3] * x[0] + r[4] * x[1] + r[5] * x[2],
              r[6] * x[0] + r[7] * x[1] + r[8] * x[2])
-        azimuth, _, _ = sphere_coordinates_t(x[3], x[4], x[5], fc, fs)
         _, _, course = sphere_rates_t(x[3], x[4], x[5], *v, fc, fs)
-        target = math.copysign(self.edge_course, azimuth)
+        target = math.copysign(self.level_course, math.sin(course))
         error = math.atan2(math.sin(target - course), math.cos(target - course))
         limit = self.authority * self.design.rudder.max_deflection_rad
         return min(max(self.c0 - self.kp * error / (self.c1 * speed), -limit), limit)

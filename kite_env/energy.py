@@ -217,25 +217,36 @@ def power_curve(agent_factory, design: str | KiteDesign = "deep_green", speeds: 
                  for s in v for seed in seeds for direction in directions_deg]
     episodes = get_executor(executor).map(_curve_episode, agent_factory, [(sc, settle) for sc in scenarios],
                                           progress)
-    glide = glide_figures(d)
-    bins = [_bin(d, speed, [e for e in episodes if e["speed_m_s"] == float(speed)], glide) for speed in v]
+    conditions = {**flow, "start_depth_m": start, "duration_s": duration, "settle_s": settle, "seeds": list(seeds),
+                  "directions_deg": list(directions_deg)}
+    return curve_from_episodes(d, v, episodes, conditions, agent_name)
+
+
+def curve_from_episodes(design: KiteDesign, speeds, episodes: list[dict], conditions: dict | None = None,
+                        agent_name: str = "") -> PowerCurve:
+    """The power curve of measured episodes (the dicts ``_curve_episode`` makes): bins per speed,
+    cut-in and rated speeds (see the module docstring)."""
+    v = check_speeds(speeds)
+    glide = glide_figures(design)
+    bins = [_bin(design, speed, [e for e in episodes if e["speed_m_s"] == float(speed)], glide) for speed in v]
     ok = [b["ended"] == 0 for b in bins]
     cut_in = next((float(v[i]) for i in range(len(v)) if all(ok[i:])), None)
     p = np.array([b["mean_power_w"] for b in bins])
     rated = None
-    target = RATED_FRACTION * d.turbine.rated_power_w
+    target = RATED_FRACTION * design.turbine.rated_power_w
     above = np.flatnonzero(p >= target)
     if above.size:
         i = int(above[0])
         rated = float(v[0]) if i == 0 else float(np.interp(target, [p[i - 1], p[i]], [v[i - 1], v[i]]))
-    conditions = {**flow, "start_depth_m": start, "duration_s": duration, "settle_s": settle, "seeds": list(seeds),
-                  "directions_deg": list(directions_deg), "rated_fraction": RATED_FRACTION,
-                  "loyd_w_s3_per_m3": float(loyd_power_w(d, 1.0, glide))}
-    return PowerCurve(d.name, agent_name, d.turbine.rated_power_w, [float(s) for s in v], bins, cut_in, rated,
-                      conditions)
+    conditions = {**(conditions or {}), "rated_fraction": RATED_FRACTION,
+                  "loyd_w_s3_per_m3": float(loyd_power_w(design, 1.0, glide))}
+    return PowerCurve(design.name, agent_name, design.turbine.rated_power_w, [float(s) for s in v], bins, cut_in,
+                      rated, conditions)
 
 
 def _bin(design: KiteDesign, speed: float, episodes: list[dict], glide: dict) -> dict:
+    if not episodes:
+        raise ValueError(f"episodes: none at the speed {speed} m/s")
     power = np.array([e["mean_power_w"] for e in episodes])
     loyd = np.array([float(loyd_power_w(design, e["flow_cube_mean_m_s"], glide)) for e in episodes])
     ended = [e for e in episodes if e["terminated"]]

@@ -287,18 +287,17 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
             env = TidalKiteEnv(design=d, episode_length_s=(end - k) * dt, **env_cfg)
             obs, info = env.reset(seed=seed, options={"flow": flow_kwargs, "depth": launch_depth})
             state, j = None, k
-            rec.mode[k] = MODE_FLY
             terminated = False
-            while j < end:
-                action, state = ctl.predict(obs, state, episode_start=np.array([j == k]), deterministic=True)
-                obs, _, terminated, truncated, info = env.step(action)
-                j += 1
+            while True:
                 rec.mode[j] = MODE_FLY
                 rec.power_w[j], rec.tension_n[j] = info["power_w"], info["tension_n"]
                 rec.height_m[j], rec.flow_at_kite_m_s[j] = info["height_m"], info["flow_speed_m_s"]
                 report(j)
-                if terminated or truncated:
+                if j == end or terminated:
                     break
+                action, state = ctl.predict(obs, state, episode_start=np.array([j == k]), deterministic=True)
+                obs, _, terminated, _, info = env.step(action)      # truncated exactly at the park time
+                j += 1
             if terminated:
                 rec.events.append({"t": float(t[j]), "kind": "accident", "segment": "flight",
                                    "message": f"the flight ended: {info['termination_reason']}"})
