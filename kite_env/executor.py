@@ -5,8 +5,8 @@ A benchmark suite or a power curve is hundreds of episodes that do not depend on
 ``map(fn, shared, items, progress=None) -> [fn(shared, item) for item in items]``:
 
 * ``"local"`` (the default, also ``None``): a pool of local processes (``spawn``ed, one per core,
-  at most one per item; one item runs in this process);
-* ``"serial"``: this process, one item after the other;
+  at most one per item);
+* ``"serial"``: one local process, one item after the other;
 * ``"ray"``: Ray tasks (the ``[cluster]`` extra). ``ray.init()`` is called unless Ray is already
   initialised: it connects to the cluster at ``RAY_ADDRESS`` if that is set, and otherwise starts a
   local instance (Ray's own rules);
@@ -18,6 +18,16 @@ copy of it. Results therefore do not depend on where, in which order or next to 
 an item runs: every executor gives the same results, bit for bit (an agent that keeps state
 between episodes, like a random agent's generator, starts each episode from the state it was
 given in). ``progress(i)`` is called as item ``i`` completes.
+
+Bit for bit needs one more thing: the same machine code. numba compiles the kernels with fastmath
+flags, under which the code a process JIT-compiles for itself and the object code numba caches
+for the next process differ in the last bit now and then (which a chaotic flight amplifies). So
+no item is computed by a process that compiled a kernel: the first item runs alone in a
+throwaway process, and if that process had to compile anything (a cold cache: a fresh install, an
+edited source) its result is dropped and every item runs in processes started after it, which load
+the kernels it cached. The calling process never computes an item; to step through one in a
+debugger, call ``fn`` directly. On a multi-node Ray cluster each node compiles (and caches) for
+itself: equality with a local run also needs the same CPU and a warm cache on every node.
 """
 
 from __future__ import annotations
@@ -30,6 +40,7 @@ from multiprocessing import get_context
 from typing import Any
 
 import cloudpickle
+from numba.core.registry import CPUDispatcher
 
 EXECUTORS = ("local", "serial", "ray")
 
@@ -39,19 +50,6 @@ def _run(fn: Callable, blob: bytes, item: Any, in_worker: bool = False):
     if in_worker and "torch" in sys.modules:      # one of several workers: torch (an agent's) on one thread
         sys.modules["torch"].set_num_threads(1)
     return fn(shared, item)
-
-
-class SerialExecutor:
-    """Runs the items one after the other in this process."""
-
-    def map(self, fn: Callable, shared: Any, items: Sequence, progress: Callable | None = None) -> list:
-        blob = cloudpickle.dumps(shared)
-        out = []
-        for i, item in enumerate(items):
-            out.append(_run(fn, blob, item))
-            if progress is not None:
-                progress(i)
-        return out
 
 
 _WORKER_BLOB: bytes = b""
@@ -66,8 +64,28 @@ def _run_in_worker(fn: Callable, item: Any):
     return _run(fn, _WORKER_BLOB, item, in_worker=True)
 
 
+def _compiled_here() -> int:
+    """Kernels this process compiled instead of loading them from numba's cache."""
+    return sum(sum(obj.stats.cache_misses.values()) for mod in list(sys.modules.values())
+               for obj in list(getattr(mod, "__dict__", {}).values()) if isinstance(obj, CPUDispatcher))
+
+
+def _warm_up(fn: Callable, blob: bytes, item: Any):
+    """Run one item in a throwaway process; its result, or None if that process compiled kernels."""
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=_init_worker,
+                             initargs=(blob,)) as pool:
+        result, compiled = pool.submit(_run_and_count, fn, item).result()
+    return None if compiled else (result,)
+
+
+def _run_and_count(fn: Callable, item: Any):
+    result = _run_in_worker(fn, item)
+    return result, _compiled_here()
+
+
 class ProcessExecutor:
-    """A pool of ``max_workers`` local processes (default: one per core)."""
+    """A pool of ``max_workers`` local processes (default: one per core), after a warm-up process
+    (see the module docstring)."""
 
     def __init__(self, max_workers: int | None = None):
         if max_workers is not None and int(max_workers) < 1:
@@ -75,20 +93,36 @@ class ProcessExecutor:
         self.max_workers = max_workers
 
     def map(self, fn: Callable, shared: Any, items: Sequence, progress: Callable | None = None) -> list:
-        workers = min(self.max_workers or os.cpu_count() or 1, len(items))
-        if workers <= 1:
-            return SerialExecutor().map(fn, shared, items, progress)
-        blob = cloudpickle.dumps(shared)
         out: list = [None] * len(items)
+        if not items:
+            return out
+        blob = cloudpickle.dumps(shared)
+        first = _warm_up(fn, blob, items[0])
+        todo = list(range(len(items)))
+        if first is not None:
+            out[0] = first[0]
+            todo = todo[1:]
+            if progress is not None:
+                progress(0)
+        if not todo:
+            return out
+        workers = min(self.max_workers or os.cpu_count() or 1, len(todo))
         with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker,
                                  initargs=(blob,)) as pool:
-            futures = {pool.submit(_run_in_worker, fn, item): i for i, item in enumerate(items)}
+            futures = {pool.submit(_run_in_worker, fn, items[i]): i for i in todo}
             for future in as_completed(futures):
                 i = futures[future]
                 out[i] = future.result()
                 if progress is not None:
                     progress(i)
         return out
+
+
+class SerialExecutor(ProcessExecutor):
+    """One local process (after the warm-up), the items one after the other."""
+
+    def __init__(self):
+        super().__init__(max_workers=1)
 
 
 class RayExecutor:
@@ -103,11 +137,15 @@ class RayExecutor:
             import ray
         except ImportError:
             raise ValueError("executor: 'ray' needs Ray: pip install -c constraints.txt -e '.[cluster]'") from None
+        if not items:
+            return []
+        blob = cloudpickle.dumps(shared)
+        _warm_up(fn, blob, items[0])             # the local cache, for a local instance's workers
         if not ray.is_initialized():
             ray.init(**{"include_dashboard": False, "log_to_driver": False, **self.init})
         task = ray.remote(_ray_task)
-        blob = ray.put(cloudpickle.dumps(shared))
-        refs = [task.remote(fn, blob, item) for item in items]
+        shared_ref = ray.put(blob)
+        refs = [task.remote(fn, shared_ref, item) for item in items]
         index = {ref: i for i, ref in enumerate(refs)}
         pending = list(refs)
         while pending:

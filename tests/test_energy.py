@@ -64,7 +64,8 @@ def test_power_curve_of_the_baseline_is_its_settled_episode_power(tmp_path):
                    "shear_exponent": 0.0, "water_depth_m": curve.conditions["water_depth_m"]}}
     power = run_episode(agent, sc, keep_trajectory=True)["trajectory"]["power_w"]
     assert len(power) == 1201
-    assert curve.bins[1]["mean_power_w"] == power[201:].mean()
+    # to the last bits: the curve's episode ran in a worker on numba's cached code, this one here
+    assert curve.bins[1]["mean_power_w"] == pytest.approx(power[201:].mean(), rel=1e-9)
     assert curve.bins[1]["capacity_factor"] == pytest.approx(power[201:].mean() / 500e3)
     assert 0.2 < curve.bins[1]["loyd_efficiency"] < 0.45
     curve.to_json(tmp_path / "c.json")

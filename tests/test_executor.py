@@ -27,6 +27,7 @@ def same(a: list[dict], b: list[dict]) -> bool:
 
 
 def test_serial_and_local_processes_give_the_same_bits():
+    """Also from a cold numba cache (the warm-up process compiles, the workers load its code)."""
     done = []
     serial = run_suite(baseline, SCENARIOS, executor="serial")
     local = run_suite(baseline, SCENARIOS, progress=lambda sc: done.append(sc["name"]))   # local processes
