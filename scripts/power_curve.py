@@ -67,6 +67,9 @@ def main(argv=None) -> int:
     print(curve.table())
     print(f"\ncut-in speed {speed_text(curve.cut_in_m_s)}, rated speed {speed_text(curve.rated_m_s)} "
           f"({curve.conditions['rated_fraction']:.0%} of {curve.rated_power_w / 1e3:.0f} kW)")
+    if curve.rated_m_s is not None:
+        above = [b["mean_power_w"] / curve.rated_power_w for b in curve.bins if b["speed_m_s"] >= curve.rated_m_s]
+        print(f"above the rated speed the mean power stays between {min(above):.1%} and {max(above):.1%} of rated")
     if args.site != "none":
         site = load_site(args.site)
         aep = annual_energy(curve, site)
