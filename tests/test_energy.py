@@ -1,6 +1,9 @@
 """Power curves, annual energy and site files (kite_env.energy, kite_env.site)."""
 
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -152,3 +155,21 @@ def test_bad_site_files_are_named(tmp_path):
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(ValueError, match="not a power curve"):
         PowerCurve.from_json(tmp_path / "bad.json")
+
+
+def test_the_energy_scripts_run_and_write_what_the_readme_says(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "scripts"))
+    import power_curve as power_curve_script
+    import tidal_cycle
+
+    curve_dir, cycle_dir = tmp_path / "curve", tmp_path / "cycle"
+    assert power_curve_script.main(["--speeds", "0.4", "0.8", "1.6", "--seeds", "0", "--directions", "30",
+                                    "--duration", "40", "--settle", "10", "--executor", "serial",
+                                    "--out", str(curve_dir)]) == 0
+    for name in ("power_curve.json", "power_curve.csv", "power_curve.png", "annual_energy.json"):
+        assert (curve_dir / name).exists(), name
+    assert tidal_cycle.main(["--cycles", "0.05", "--power-curve", str(curve_dir / "power_curve.json"),
+                             "--out", str(cycle_dir)]) == 0
+    summary = json.loads((cycle_dir / "summary.json").read_text())
+    assert {"energy_kwh", "predicted_energy_kwh", "flights_ended_by_accident"} <= set(summary)
+    assert (cycle_dir / "cycle.png").exists() and (cycle_dir / "cycle.npz").exists()
