@@ -5,6 +5,8 @@
     kite-env train --algo ppo|sac|td3 --config configs/train/ALGO.toml [--total-timesteps N] ...
     kite-env evaluate MODEL [--suite full]                            a policy against the baseline
     kite-env zoo-config [--check]                                     RL Zoo's YAML from configs/train/
+    kite-env power-curve --design D --agent A [--site example]         power curve and annual energy
+    kite-env tidal-cycle --design D [--agent A] [--cycles N]           whole tides with slack water
 
 ``kite-env COMMAND --help`` describes each. train and evaluate need the ``[rl]`` extra.
 """
@@ -20,6 +22,8 @@ COMMANDS = {
     "train": "agents.commands.train",
     "evaluate": "agents.commands.evaluate",
     "zoo-config": "agents.commands.zoo_config",
+    "power-curve": "agents.commands.power_curve",
+    "tidal-cycle": "agents.commands.tidal_cycle",
 }
 
 

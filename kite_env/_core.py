@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from kite_env import contact
 from kite_env.flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
 from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
@@ -58,10 +59,12 @@ P_H_MAX = 126         # longest substep, s (from the tether's axial period, or g
 P_RATE_PER_SPEED = 127    # stiffest eigenvalue per unit apparent speed, 1/m (0: fixed substep)
 P_MARGIN = 128        # |lambda h| allowed to RK4
 P_ETA_ROTOR = 129     # the rotor's efficiency on its actuator-disc C_P-C_T curve (kite_env.rotor)
-P_SIZE = 130
+P_F_CONTACT = 130     # seabed contact on
+P_CONTACT = 131       # the contact block (layout kite_env.contact.C_*)
+P_SIZE = P_CONTACT + contact.BLOCK_SIZE
 
 FORCE_FLAGS = {"hydro": P_F_HYDRO, "tether": P_F_TETHER, "gravity": P_F_GRAV,
-               "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP}
+               "buoyancy": P_F_BUOY, "turbine": P_F_TURB, "damping": P_F_DAMP, "contact": P_F_CONTACT}
 
 # --- loads (aux) layout ------------------------------------------------------------------------
 A_TENSION, A_LENGTH, A_LDOT = 0, 1, 2
@@ -77,9 +80,11 @@ A_BUOY = 40
 A_TURB = 46
 A_DAMP = 52
 A_INERTIAL = 58       # 6: -C_RB nu - C_A nu_r + M_A [a_c; 0]
-A_SIZE = 64
+A_CONTACT = 64        # 6: seabed contact force and moment, body frame
+A_CONTACT_NORMAL = 70     # total normal force of the seabed on the kite, N
+A_SIZE = 71
 LOAD_SOURCES = {"hydro": A_HYDRO, "tether": A_TETHER, "gravity": A_GRAV, "buoyancy": A_BUOY,
-                "turbine": A_TURB, "damping": A_DAMP}
+                "turbine": A_TURB, "damping": A_DAMP, "contact": A_CONTACT}
 
 # per-kite scratch of one RK4 step: k1..k4, the stage state, then the surface's scratch
 W_RK4 = 5 * 13
@@ -299,6 +304,18 @@ def inertial_terms(prm, v, w, v_r, a_c):
     return (g0 + fa[0], g1 + fa[1], g2 + fa[2]), (g3 + ma[0], g4 + ma[1], g5 + ma[2])
 
 
+@njit(**_INLINE)
+def seabed_contact_loads(prm, x, rot):
+    """Seabed contact (:mod:`kite_env.contact`): stiff, damped normal forces with Coulomb friction
+    at the kite's lowest points and the tether's touchdown; force and moment (body frame, about the
+    mass centre) and the total normal force."""
+    if prm[P_F_CONTACT] == 0.0:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
+    fx, fy, fz, mx, my, mz, normal = contact.contact_t(x, rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6],
+                                                       rot[7], rot[8], prm, P_CONTACT)
+    return (fx, fy, fz), (mx, my, mz), normal
+
+
 @njit(**_JIT)
 def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xdot, aux, want_aux, scratch):
     """State derivative ``xdot`` (13) at ``(t, x)`` with rudder ``delta`` (rad); loads into ``aux``."""
@@ -327,15 +344,16 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
     f_g = gravity_force(prm, down_b)
     f_b, m_b = buoyancy_loads(prm, down_b)
     f_t, m_t, tension, length, ldot = tether_loads(prm, rot, pos, p_dot, w, (vn, ve, vd))
+    f_s, m_s, s_normal = seabed_contact_loads(prm, x, rot)
     f_u, m_u, thrust, p_shaft, p_elec, hub_speed = turbine_loads(prm, v_r, w)
     f_i, m_i = inertial_terms(prm, v, w, v_r, a_c)
 
-    b0 = f_h[0] + f_g[0] + f_b[0] + f_t[0] + f_u[0] + f_i[0]
-    b1 = f_h[1] + f_g[1] + f_b[1] + f_t[1] + f_u[1] + f_i[1]
-    b2 = f_h[2] + f_g[2] + f_b[2] + f_t[2] + f_u[2] + f_i[2]
-    b3 = m_h[0] + dmx + m_b[0] + m_t[0] + m_u[0] + m_i[0]
-    b4 = m_h[1] + dmy + m_b[1] + m_t[1] + m_u[1] + m_i[1]
-    b5 = m_h[2] + m_b[2] + m_t[2] + m_u[2] + m_i[2]
+    b0 = f_h[0] + f_g[0] + f_b[0] + f_t[0] + f_s[0] + f_u[0] + f_i[0]
+    b1 = f_h[1] + f_g[1] + f_b[1] + f_t[1] + f_s[1] + f_u[1] + f_i[1]
+    b2 = f_h[2] + f_g[2] + f_b[2] + f_t[2] + f_s[2] + f_u[2] + f_i[2]
+    b3 = m_h[0] + dmx + m_b[0] + m_t[0] + m_s[0] + m_u[0] + m_i[0]
+    b4 = m_h[1] + dmy + m_b[1] + m_t[1] + m_s[1] + m_u[1] + m_i[1]
+    b5 = m_h[2] + m_b[2] + m_t[2] + m_s[2] + m_u[2] + m_i[2]
     for i in range(6):
         j = P_MINV + 6 * i
         acc = (prm[j] * b0 + prm[j + 1] * b1 + prm[j + 2] * b2
@@ -375,6 +393,8 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
         _put3(aux, A_TURB, f_u, m_u)
         _put3(aux, A_DAMP, (0.0, 0.0, 0.0), (dmx, dmy, 0.0))
         _put3(aux, A_INERTIAL, f_i, m_i)
+        _put3(aux, A_CONTACT, f_s, m_s)
+        aux[A_CONTACT_NORMAL] = s_normal
 
 
 @njit(**_JIT)
@@ -542,4 +562,8 @@ def pack_parameters(design, forces, h_max_s: float = math.inf, rate_per_speed: f
     prm[P_H_MAX] = h_max_s
     prm[P_RATE_PER_SPEED] = rate_per_speed
     prm[P_MARGIN] = margin
+    if design.contact is not None:
+        prm[P_CONTACT:P_SIZE] = contact.pack_contact(design.contact)
+    else:
+        prm[P_F_CONTACT] = 0.0
     return prm

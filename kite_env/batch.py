@@ -19,7 +19,7 @@ from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
-from kite_env.plant import KitePlant, check_state, initial_state
+from kite_env.plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.trim import glide_figures, loyd_power_w
 from kite_env.turbulence import MODE_ROWS, N_MODES
 
@@ -82,7 +82,8 @@ FLOW_RANGES = {
     "water_depth_m": ("water_depth_m", 5.0, 1000.0),
 }
 # TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
-FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "ebb_direction_deg", "shear_reference_height_m", "seed")
+FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
+              "shear_reference_height_m", "seed")
 RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
 FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
 POWER_SCALES = ("rated", "loyd")
@@ -199,7 +200,8 @@ class KiteBatch:
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
         check_path(cfg["path"])
 
-        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
+        # no seabed contact: an episode ends at the seabed limit, above it
+        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
         self.prm = self.plant.prm
         self.hydro_arrays = self.plant.hydro_arrays
         ep = np.zeros(_envcore.E_SIZE)

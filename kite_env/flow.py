@@ -3,10 +3,12 @@
 ``v_c(t, p)`` in NED is a pure function of time and place given the seed, so RK4 stages, replays
 and the vector env agree:
 
-* tidal speed ``s(t) = speed + amplitude sin(2 pi t / period + phase)``, signed: the water flows
-  towards ``direction_deg`` (flood) while ``s >= 0`` and towards ``ebb_direction_deg`` while
-  ``s < 0`` (two angles, as in the thesis), or speed and direction from a site table over time and
-  height (bilinear);
+* tidal speed ``s(t) = speed + amplitude sin(2 pi t / period + phase)
+  + s2_amplitude sin(2 pi t / s2_period + s2_phase)``, signed: the water flows towards
+  ``direction_deg`` (flood) while ``s >= 0`` and towards ``ebb_direction_deg`` while ``s < 0``
+  (two angles, as in the thesis). The first constituent is M2 by default, the optional second
+  S2, whose beat with M2 is the spring-neap cycle (14.77 days). Or speed and direction from a
+  site table over time and height (bilinear);
 * shear with height ``h`` above the seabed (z = 0; the surface is z = -water_depth_m), a power
   law ``(h / h_ref)^shear_exponent`` with ``h_ref`` the surface by default, so ``speed`` is the
   surface speed; ``h`` is held within [0.5 m, water depth];
@@ -51,7 +53,8 @@ F_SITE = 12
 # integrals over a positive half and a whole period (in phase), its value at t = 0; 0 crossings -> -1
 F_TIDE_UP, F_TIDE_DOWN, F_TIDE_POS, F_TIDE_PERIOD, F_TIDE_AT_0 = 13, 14, 15, 16, 17
 F_TIDE_COS0 = 18      # cos(phase)
-FLOW_ROW_SIZE = 19
+F_AMP2, F_OMEGA2, F_PHASE2 = 19, 20, 21      # the second tidal constituent (S2: spring-neap)
+FLOW_ROW_SIZE = 22
 
 TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
@@ -127,12 +130,10 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
             speed_t = 0.0
             speed_h = 0.0
     else:                                           # the direction is fixed between the tides
-        s = row[F_MEAN]
-        s_t = 0.0
-        if row[F_AMP] != 0.0:
-            ph = row[F_OMEGA] * t + row[F_PHASE]
-            s += row[F_AMP] * math.sin(ph)
-            s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph)
+        ph = row[F_OMEGA] * t + row[F_PHASE]
+        ph2 = row[F_OMEGA2] * t + row[F_PHASE2]
+        s = row[F_MEAN] + row[F_AMP] * math.sin(ph) + row[F_AMP2] * math.sin(ph2)
+        s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph) + row[F_AMP2] * row[F_OMEGA2] * math.cos(ph2)
         if s >= 0.0:
             ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
         else:
@@ -210,6 +211,13 @@ def tide_advection_t(t, row):
     signed = m * t
     if amp != 0.0:
         signed -= amp / omega * (math.cos(omega * t + row[F_PHASE]) - row[F_TIDE_COS0])
+    amp2 = row[F_AMP2]
+    if amp2 != 0.0:
+        # a second constituent: its ebb flows opposite to its flood (TidalFlow checks it), so the
+        # displacement is the signed integral along the flood direction, whatever the sign changes
+        omega2, phase2 = row[F_OMEGA2], row[F_PHASE2]
+        signed -= amp2 / omega2 * (math.cos(omega2 * t + phase2) - math.cos(phase2))
+        return 0.5 * signed, -0.5 * signed
     if row[F_TIDE_PERIOD] < 0.0:                   # the speed keeps its sign
         travel = signed if m >= 0.0 else -signed
     else:
@@ -302,14 +310,11 @@ class SiteTable:
 
     @classmethod
     def read_csv(cls, path) -> SiteTable:
-        """A CSV with columns ``time_s, height_m, speed_m_s, direction_deg`` on a full grid."""
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, comments="#")
-        t, h = np.unique(data[:, 0]), np.unique(data[:, 1])
-        if len(data) != t.size * h.size:
-            raise ValueError(f"{path}: rows must cover the full time x height grid ({t.size} x {h.size})")
-        order = np.lexsort((data[:, 1], data[:, 0]))
-        d = data[order]
-        return cls(t, h, d[:, 2].reshape(t.size, h.size), d[:, 3].reshape(t.size, h.size))
+        """A CSV with columns ``time_s, height_m, speed_m_s, direction_deg`` on a full grid, checked
+        row by row (:func:`kite_env.site.read_site_table`)."""
+        from kite_env.site import read_site_table
+
+        return read_site_table(path)
 
     def velocity_grid(self) -> np.ndarray:
         """North/east components on the grid, shape (nt, nh, 2)."""
@@ -323,7 +328,9 @@ class TidalFlow:
     Arguments (SI, angles in degrees): ``speed`` mean (surface) speed, m/s, signed;
     ``direction_deg`` flood direction (towards, 0 = north, 90 = east); ``ebb_direction_deg`` (default
     the opposite of the flood); ``amplitude`` tidal amplitude, m/s; ``period_s`` tidal period (M2
-    44 714 s); ``phase_deg``; ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
+    44 714 s); ``phase_deg``; ``s2_amplitude``, ``s2_period_s`` (S2 43 200 s), ``s2_phase_deg`` a
+    second constituent (the spring-neap modulation; with turbulence its ebb must flow opposite to
+    the flood, so that the frozen field's advection stays in closed form); ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
     ``shear_reference_height_m`` (default the surface); ``turbulence_intensity`` (0..0.5) of the
     longitudinal component, a fraction of the local mean speed; ``turbulence_length_m`` the
     field's longitudinal integral length (default ``turbulence_time_s`` times the flow's RMS
@@ -336,6 +343,7 @@ class TidalFlow:
 
     def __init__(self, speed: float = 1.6, direction_deg: float = 0.0, ebb_direction_deg: float | None = None,
                  amplitude: float = 0.0, period_s: float = 44714.0, phase_deg: float = 0.0,
+                 s2_amplitude: float = 0.0, s2_period_s: float = 43200.0, s2_phase_deg: float = 0.0,
                  shear_exponent: float = 0.0, shear_reference_height_m: float | None = None,
                  turbulence_intensity: float = 0.0, turbulence_time_s: float = 10.0,
                  turbulence_length_m: float | None = None, seed: int | None = 0,
@@ -347,12 +355,20 @@ class TidalFlow:
         self.amplitude = check_number("flow.amplitude", amplitude, 0.0, 5.0)
         self.period_s = check_number("flow.period_s", period_s, 1.0, 1e7)
         self.phase_deg = check_number("flow.phase_deg", phase_deg, -360.0, 360.0)
+        self.s2_amplitude = check_number("flow.s2_amplitude", s2_amplitude, 0.0, 5.0)
+        self.s2_period_s = check_number("flow.s2_period_s", s2_period_s, 1.0, 1e7)
+        self.s2_phase_deg = check_number("flow.s2_phase_deg", s2_phase_deg, -360.0, 360.0)
         self.shear_exponent = check_number("flow.shear_exponent", shear_exponent, 0.0, 1.0)
         self.water_depth_m = check_number("flow.water_depth_m", water_depth_m, 5.0, 1000.0)
         href = self.water_depth_m if shear_reference_height_m is None else shear_reference_height_m
         self.shear_reference_height_m = check_number("flow.shear_reference_height_m", href, MIN_HEIGHT_M, 1000.0)
         self.turbulence_intensity = check_number("flow.turbulence_intensity", turbulence_intensity, 0.0, 0.5)
         self.turbulence_time_s = check_number("flow.turbulence_time_s", turbulence_time_s, 0.1, 3600.0)
+        opposite = abs((self.ebb_direction_deg - self.direction_deg) % 360.0 - 180.0) < 1e-9
+        if self.s2_amplitude > 0.0 and self.turbulence_intensity > 0.0 and not opposite:
+            raise ValueError(f"flow.ebb_direction_deg: {self.ebb_direction_deg} must be direction_deg + 180 "
+                             f"({(self.direction_deg + 180.0) % 360.0}) for a tide with s2_amplitude > 0 and "
+                             "turbulence (the frozen field's advection is in closed form only then)")
         self.seed = seed
         self.site = site
         if site is not None:
@@ -361,7 +377,7 @@ class TidalFlow:
             rms_speed = float(np.sqrt(np.mean(np.asarray(site.speed_m_s, float) ** 2)))
         else:
             self._site = empty_site_arrays()
-            rms_speed = math.sqrt(self.speed**2 + 0.5 * self.amplitude**2)
+            rms_speed = math.sqrt(self.speed**2 + 0.5 * self.amplitude**2 + 0.5 * self.s2_amplitude**2)
         if turbulence_length_m is None:
             turbulence_length_m = max(self.turbulence_time_s * rms_speed, self.MIN_LENGTH_M)
         self.turbulence_length_m = check_number("flow.turbulence_length_m", turbulence_length_m,
@@ -391,6 +407,9 @@ class TidalFlow:
         row[F_AMP] = amp
         row[F_OMEGA] = 2.0 * math.pi / self.period_s
         row[F_PHASE] = math.radians(self.phase_deg)
+        row[F_AMP2] = self.s2_amplitude
+        row[F_OMEGA2] = 2.0 * math.pi / self.s2_period_s
+        row[F_PHASE2] = math.radians(self.s2_phase_deg)
         fl, eb = math.radians(self.direction_deg), math.radians(self.ebb_direction_deg)
         row[F_FLOOD_C], row[F_FLOOD_S] = math.cos(fl), math.sin(fl)
         row[F_EBB_C], row[F_EBB_S] = math.cos(eb), math.sin(eb)
@@ -453,6 +472,7 @@ class TidalFlow:
 
     def __repr__(self) -> str:
         return (f"TidalFlow(speed={self.speed}, direction_deg={self.direction_deg}, amplitude={self.amplitude}, "
+                f"s2_amplitude={self.s2_amplitude}, "
                 f"shear_exponent={self.shear_exponent}, turbulence_intensity={self.turbulence_intensity}, "
                 f"turbulence_length_m={self.turbulence_length_m:.3g}, water_depth_m={self.water_depth_m}, "
                 f"site={'yes' if self.site else None})")
