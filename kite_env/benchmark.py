@@ -39,8 +39,8 @@ from kite_env._config import load_toml, resolve_config
 from kite_env.batch import FLOW_RANGES, has_turbine
 from kite_env.design import load_design
 from kite_env.env import TidalKiteEnv
-from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.executor import get_executor
+from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
 from kite_env.trim import glide_figures, loyd_power_w

@@ -166,7 +166,7 @@ class TidalKiteEnv(gym.Env):
     |---|---|---|
     | `t_s` | time since the reset | s |
     | `power_w` | electrical power | W |
-    | `shaft_power_w` | the rotor's shaft power (above rated it sheds load until this is rated / generator efficiency) | W |
+    | `shaft_power_w` | rotor shaft power (above rated the rotor sheds load down to rated / generator efficiency) | W |
     | `thrust_n` | the turbine's thrust | N |
     | `tension_n` | tether tension | N |
     | `alpha`, `beta` | angle of attack, sideslip | rad |

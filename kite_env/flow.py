@@ -330,7 +330,8 @@ class TidalFlow:
     the opposite of the flood); ``amplitude`` tidal amplitude, m/s; ``period_s`` tidal period (M2
     44 714 s); ``phase_deg``; ``s2_amplitude``, ``s2_period_s`` (S2 43 200 s), ``s2_phase_deg`` a
     second constituent (the spring-neap modulation; with turbulence its ebb must flow opposite to
-    the flood, so that the frozen field's advection stays in closed form); ``shear_exponent`` power-law exponent (1/7 typical, 0 = uniform);
+    the flood, so that the frozen field's advection stays in closed form); ``shear_exponent`` power-law exponent
+    (1/7 typical, 0 = uniform);
     ``shear_reference_height_m`` (default the surface); ``turbulence_intensity`` (0..0.5) of the
     longitudinal component, a fraction of the local mean speed; ``turbulence_length_m`` the
     field's longitudinal integral length (default ``turbulence_time_s`` times the flow's RMS

@@ -167,7 +167,7 @@ def test_euler_and_quaternion_propagation_agree_away_from_90_deg_pitch():
             np.testing.assert_allclose(x[3:6], ref[k + 1, 3:6], atol=2e-3)
             wrapped = (quaternion_to_euler(x[9:13]) - ref[k + 1, 9:12] + math.pi) % (2 * math.pi) - math.pi
             np.testing.assert_allclose(wrapped, 0.0, atol=1e-4)
-    assert flown > 50.0               # it flew (a tight circle may end near its start: distance flown, not displacement)
+    assert flown > 50.0      # it flew (a tight circle may end near its start: distance flown, not displacement)
 
 
 def test_quaternion_plant_flies_through_90_deg_pitch():

@@ -23,7 +23,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from agents.commands.benchmark import agent_factory, label
-
 from kite_env.energy import DEFAULT_SPEEDS_M_S, annual_energy, power_curve
 from kite_env.site import load_site
 
