@@ -7,6 +7,8 @@
     kite-env evaluate MODEL [--suite full]                            a policy against the baseline
     kite-env rl-table [--algos ... --seeds ... --budget-min 10]       algorithms x seeds, equal wall clock
     kite-env zoo-config [--check]                                     RL Zoo's YAML from configs/train/
+    kite-env power-curve --design D --agent A [--site example]         power curve and annual energy
+    kite-env tidal-cycle --design D [--agent A] [--cycles N]           whole tides with slack water
 
 ``kite-env COMMAND --help`` describes each. train and evaluate need the ``[rl]`` extra.
 """
@@ -23,6 +25,8 @@ COMMANDS = {
     "evaluate": "agents.commands.evaluate",
     "rl-table": "agents.commands.rl_table",
     "zoo-config": "agents.commands.zoo_config",
+    "power-curve": "agents.commands.power_curve",
+    "tidal-cycle": "agents.commands.tidal_cycle",
 }
 
 

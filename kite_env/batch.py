@@ -19,8 +19,9 @@ from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
 from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
-from kite_env.plant import KitePlant, check_state, initial_state
+from kite_env.plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.trim import glide_figures, loyd_power_w
+from kite_env.turbulence import MODE_ROWS, N_MODES
 
 
 def default_config() -> dict[str, Any]:
@@ -48,7 +49,8 @@ def default_config() -> dict[str, Any]:
             "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
         },
         "stall": {
-            "alpha_deg": 25.0,             # |alpha| beyond this ...
+            "alpha_deg": None,             # |alpha| beyond this (deg; None: the design's stall angle,
+                                           # KiteDesign.stall_alpha_rad, its table's lift maximum) ...
             "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
             "time_s": 3.0,                 # ... for this long ends the episode
         },
@@ -83,7 +85,8 @@ FLOW_RANGES = {
     "water_depth_m": ("water_depth_m", 5.0, 1000.0),
 }
 # TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
-FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "ebb_direction_deg", "shear_reference_height_m", "seed")
+FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
+              "shear_reference_height_m", "seed")
 RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
 FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
 POWER_SCALES = ("rated", "loyd")
@@ -200,7 +203,8 @@ class KiteBatch:
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
         check_path(cfg["path"])
 
-        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=None)
+        # no seabed contact: an episode ends at the seabed limit, above it
+        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
         self.prm = self.plant.prm
         self.hydro_arrays = self.plant.hydro_arrays
         ep = np.zeros(_envcore.E_SIZE)
@@ -209,7 +213,8 @@ class KiteBatch:
         ep[_envcore.E_SURFACE] = self.surface_limit
         ep[_envcore.E_SEABED] = self.seabed_limit
         ep[_envcore.E_ZONE] = self.margin
-        ep[_envcore.E_STALL_ALPHA] = math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
+        ep[_envcore.E_STALL_ALPHA] = d.stall_alpha_rad if st["alpha_deg"] is None else \
+            math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
         ep[_envcore.E_STALL_SPEED] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
         ep[_envcore.E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
         ep[_envcore.E_TENSION_FRAC] = rw["tension_fraction"]
@@ -233,7 +238,7 @@ class KiteBatch:
         self.kites = np.zeros((n, _envcore.KS_SIZE))
         self.kites[:, _envcore.KS_X + 9] = 1.0
         self.rows = np.zeros((n, FLOW_ROW_SIZE))
-        self.knots = np.zeros((n, 2, 3))
+        self.modes = np.zeros((n, MODE_ROWS, N_MODES))
         self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[1])))
         self.aux = np.zeros((n, _core.A_SIZE))
         self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
@@ -299,14 +304,9 @@ class KiteBatch:
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        row, knots, *site = flow.arrays(self.episode_length_s + 2.0 * self.dt)
-        if knots.shape[0] > self.knots.shape[1]:
-            grown = np.zeros((self.n, knots.shape[0], 3))
-            grown[:, : self.knots.shape[1]] = self.knots
-            self.knots = grown
+        row, modes, *site = flow.arrays()
         self.rows[i] = row
-        self.knots[i, : knots.shape[0]] = knots
-        self.knots[i, knots.shape[0]:] = 0.0
+        self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
         path = self.reference_path(flow.water_depth_m)
@@ -321,7 +321,7 @@ class KiteBatch:
         self.paths[i] = path
         self.info_buf[i] = 0.0
         self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     def set_state(self, i: int, x) -> None:
@@ -335,18 +335,18 @@ class KiteBatch:
         x[9:13] /= np.linalg.norm(x[9:13])
         self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
         self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.knots[i],
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
                                  self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
         kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
-        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.knots, self.ep, self.work, self.aux,
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, self.ep, self.work, self.aux,
                self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env._envcore.env_step_single` for kite 0, after the action."""
-        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.knots[0], self.ep, self.work[0],
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], self.ep, self.work[0],
                 self.aux[0], self.obs[0], self.info_buf[0])
 
     # --- information ----------------------------------------------------------------------------

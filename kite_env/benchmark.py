@@ -39,6 +39,7 @@ from kite_env._config import load_toml, merge_free, resolve_config
 from kite_env.batch import FLOW_RANGES, has_turbine
 from kite_env.design import load_design, scaled_overrides
 from kite_env.env import TidalKiteEnv
+from kite_env.executor import get_executor
 from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
@@ -244,7 +245,7 @@ def trajectory_record(traj: Trajectory, flow: TidalFlow) -> dict[str, np.ndarray
     mean flow speed at the kite from the flow itself; no rewards)."""
     sphere = traj.sphere
     loads = traj.loads
-    row, _, sv, st, sh = flow.arrays(0.0)
+    row, _, sv, st, sh = flow.arrays()
     speed = np.array([mean_flow_t(float(t), float(z), row, sv, st, sh)[6] for t, z in zip(traj.t, traj.x[:, 5],
                                                                                           strict=True)])
     return {"t_s": traj.t, "azimuth": sphere["azimuth"], "elevation": sphere["elevation"], "course": sphere["course"],
@@ -291,15 +292,21 @@ def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: f
 
 
 def run_suite(agent, suite: str | Path | Iterable[dict], progress: Callable | None = None,
-              keep_trajectories: bool = False) -> list[dict]:
-    """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios)."""
+              keep_trajectories: bool = False, executor=None) -> list[dict]:
+    """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios).
+
+    ``executor`` says where the episodes run (:mod:`kite_env.executor`: local processes by default,
+    ``"serial"``, ``"ray"``); each episode gets its own copy of ``agent``, so the results are the
+    same bits whatever the executor. ``progress(scenario)`` is called as each one completes.
+    """
     scenarios = load_suite(suite) if isinstance(suite, str | Path) else [check_scenario(dict(s)) for s in suite]
-    results = []
-    for sc in scenarios:
-        results.append(run_episode(agent, sc, keep_trajectory=keep_trajectories))
-        if progress is not None:
-            progress(sc)
-    return results
+    return get_executor(executor).map(_suite_episode, agent, [(sc, keep_trajectories) for sc in scenarios],
+                                      None if progress is None else lambda i: progress(scenarios[i]))
+
+
+def _suite_episode(agent, item: tuple[dict, bool]) -> dict[str, Any]:
+    scenario, keep_trajectory = item
+    return run_episode(agent, scenario, keep_trajectory=keep_trajectory)
 
 
 AGGREGATE = ("mean_power_w", "loyd_efficiency", "cycles", "path_error_rms_deg", "peak_tension_n",
@@ -319,3 +326,7 @@ def aggregate(results: list[dict]) -> dict[str, Any]:
     out["termination_reasons"] = reasons
     out["scenarios"] = len(results)
     return out
+
+
+# the power curve is a sweep of this harness's episodes; it lives in kite_env.energy
+from kite_env.energy import power_curve  # noqa: E402, F401

@@ -300,7 +300,7 @@ def test_track_reward_is_highest_on_the_path_and_falls_off_it():
     obs, _ = reset(env)
     path = env.batch.paths[0]
     ctl = make_agent("baseline", design="deep_green", env_config={"limits": LIMITS})
-    st, rewards, same, widest = None, [], [], (0.0, None, None)
+    st, rewards, same, azimuths, widest = None, [], [], [], (0.0, None, None)
     for k in range(1500):
         a, st = ctl.predict(obs[:18], st, episode_start=np.array([k == 0]))
         obs, reward, terminated, _, info = env.step(a)
@@ -310,13 +310,16 @@ def test_track_reward_is_highest_on_the_path_and_falls_off_it():
         # other leg at the crossing): never below the true distance, mostly equal to it
         assert abs(obs[18]) >= math.radians(d) - math.radians(0.05)
         same.append(abs(abs(obs[18]) - math.radians(d)) < math.radians(0.05))
+        azimuths.append(float(obs[0]))
         want = math.exp(-(float(obs[18]) / sigma) ** 2) * (1.0 + float(obs[20])) / 2.0
         assert info["reward_track"] == pytest.approx(want, rel=1e-5, abs=1e-6)
         assert info["reward_power"] == 0.0 and reward == pytest.approx(sum(info[f"reward_{t}"] for t in TERMS))
         rewards.append(info["reward_track"])
         if k >= 600 and abs(obs[0]) > widest[0]:
             widest = (abs(obs[0]), math.copysign(1.0, obs[0]), copy.deepcopy(env))
-    assert np.mean(same[300:]) > 0.9
+    # where the two differ, the kite is near the crossing, where the other leg is the closer one
+    crossing = np.abs(np.array(azimuths[300:])) < math.radians(10.0)
+    assert np.all(np.array(same[300:]) | crossing) and np.mean(same[300:]) > 0.8
     assert np.mean(rewards[300:]) > 0.8 and max(rewards) > 0.95
     _, outward, at_the_end = widest
     moved = []

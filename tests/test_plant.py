@@ -7,7 +7,7 @@ import pytest
 
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env.frames import euler_to_quaternion, quaternion_to_euler, rotation_matrix
-from tests.reference_model import reference_rhs
+from tests.reference_model import ReferenceFlow, reference_rhs
 
 
 def random_spd(rng, scales):
@@ -72,17 +72,14 @@ def test_energy_is_conserved_with_the_munk_entries_zeroed(rng):
 @pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale", "flying_square"])
 @pytest.mark.parametrize("munk", [True, False])
 def test_compiled_rhs_matches_the_matrix_reference(name, munk, rng):
-    """The hand-expanded compiled right-hand side against DESIGN.md 4-5 written with matrices,
-    in a sheared, turbulent, tidal flow whose rate along the path is taken by finite differences."""
+    """The hand-expanded compiled right-hand side against DESIGN.md 4-5 written with matrices, in a
+    sheared, turbulent, tidal flow of the reference's own (its rate along the path by finite
+    differences)."""
     design = load_design(name, munk_in_coefficients=munk)
     flow = TidalFlow(speed=1.3, amplitude=0.4, period_s=900.0, direction_deg=40.0, shear_exponent=1 / 7,
                      turbulence_intensity=0.1, turbulence_time_s=5.0, seed=3, water_depth_m=100.0)
     plant = KitePlant(design, flow)
-
-    def accel(t, p, p_dot):
-        h = 1e-5
-        return (flow.velocity(t + h, p + h * p_dot) - flow.velocity(t - h, p - h * p_dot)) / (2 * h)
-
+    reference_flow = ReferenceFlow(flow)
     reach = plant.design.sphere_radius_m
     for _ in range(10):
         x = plant.initial_state(100.0 - rng.uniform(0.2, 0.8) * reach, speed_factor=rng.uniform(3, 7))
@@ -92,7 +89,7 @@ def test_compiled_rhs_matches_the_matrix_reference(name, munk, rng):
         t = rng.uniform(0, 300)
         d = rng.uniform(-0.3, 0.3)
         got = plant.derivative(t, x, d)
-        want = reference_rhs(design, flow.velocity, accel, t, x, d, FORCE_SOURCES)
+        want = reference_rhs(design, reference_flow, t, x, d, FORCE_SOURCES)
         np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-8 * np.abs(want).max())
 
 
@@ -161,13 +158,16 @@ def test_euler_and_quaternion_propagation_agree_away_from_90_deg_pitch():
     ref = euler_reference(plant, x0, rudder, dt, steps)
     assert np.max(np.abs(ref[:, 10])) < math.radians(60)        # far from the singularity
     x = x0.copy()
+    flown = 0.0
     for k in range(steps):
+        p = x[3:6].copy()
         x = plant.step(k * dt, x, rudder, dt)
+        flown += float(np.linalg.norm(x[3:6] - p))
         if k % 50 == 49:
             np.testing.assert_allclose(x[3:6], ref[k + 1, 3:6], atol=2e-3)
             wrapped = (quaternion_to_euler(x[9:13]) - ref[k + 1, 9:12] + math.pi) % (2 * math.pi) - math.pi
             np.testing.assert_allclose(wrapped, 0.0, atol=1e-4)
-    assert np.linalg.norm(x[3:6] - x0[3:6]) > 50.0               # it flew
+    assert flown > 50.0      # it flew (a tight circle may end near its start: distance flown, not displacement)
 
 
 def test_quaternion_plant_flies_through_90_deg_pitch():
@@ -229,9 +229,10 @@ def test_constant_rudder_settles_to_a_steady_circle_over_30_minutes():
     A kite circling at a fixed rudder is advected by the flow's component along the tether sphere,
     ``V sin(elevation)`` towards the wind window's centre, until its circle is centred there: the
     circle settles around azimuth 0, elevation 0. For a swivel on the seabed that centre lies in the
-    seabed plane, so this run ignores the seabed (recorded as an event, not a stop).
+    seabed plane, so this run has no seabed contact and ignores the seabed (recorded as an event, not a stop).
     """
-    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0))
+    no_seabed = [f for f in FORCE_SOURCES if f != "contact"]
+    plant = KitePlant("deep_green", TidalFlow(speed=1.6, water_depth_m=300.0), forces=no_seabed)
     traj = simulate(plant, plant.initial_state(250.0), lambda t, x, loads: math.radians(15.0), 1800.0, stop_on=())
     assert traj.t[-1] == pytest.approx(1800.0)
     assert np.all(np.isfinite(traj.x))
@@ -249,10 +250,11 @@ def test_constant_rudder_settles_to_a_steady_circle_over_30_minutes():
 
 def test_flying_square_drifts_through_slack_water_and_restarts():
     """Thesis fig 7.4: sinusoidal flow from its maximum through slack to its maximum the other way,
-    rudder fixed at 20 deg: the square follows the flow through slack and flies again."""
+    rudder fixed at 20 deg: the square follows the flow through slack and flies again. The thesis's
+    simulator had no seabed and neither has this run (with it: tests/test_contact.py)."""
     flow = TidalFlow(speed=0.0, amplitude=1.0, period_s=600.0, phase_deg=90.0, direction_deg=0.0,
                      ebb_direction_deg=180.0, water_depth_m=40.0)
-    plant = KitePlant("flying_square", flow)
+    plant = KitePlant("flying_square", flow, forces=[f for f in FORCE_SOURCES if f != "contact"])
     traj = simulate(plant, plant.initial_state(22.0), lambda t, x, loads: math.radians(20.0), 330.0, stop_on=())
     L = traj.loads
     t = traj.t
@@ -344,7 +346,8 @@ def test_bad_input_is_named():
 
 def test_simulate_reports_leaving_the_water_and_tether_overload():
     design = load_design("deep_green", tether={"breaking_load_n": 2e5})
-    plant = KitePlant(design, TidalFlow(speed=1.6, water_depth_m=100.0))
+    plant = KitePlant(design, TidalFlow(speed=1.6, water_depth_m=100.0),       # no contact: it can leave the water
+                      forces=[f for f in FORCE_SOURCES if f != "contact"])
     traj = simulate(plant, plant.initial_state(50.0), lambda t, x, loads: math.radians(15.0), 300.0)
     overload = traj.event("tether_over_breaking_load")
     assert overload is not None and overload["count"] > 1
