@@ -156,16 +156,18 @@ def test_recurrent_policy_keeps_its_lstm_state_through_predict(tmp_path):
     np.testing.assert_array_equal(cleared, fresh)
 
 
-def test_time_budget_stops_the_run_and_saves_it_with_its_totals(tmp_path):
+@pytest.mark.parametrize("clock", ["wall", "cpu"])
+def test_time_budget_stops_the_run_and_saves_it_with_its_totals(tmp_path, clock):
     out = tmp_path / "budget"
     assert train.main(["--algo", "ppo", "--config", str(ROOT / "configs/train/ppo_scratch.toml"),
-                       "--total-timesteps", "1e5", "--time-budget-min", "0.15", "--out", str(out), "--no-progress",
-                       "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1", "designs={deep_green=2}",
-                       "eval={suite='quick',freq_steps=1000000000}"]) == 0
+                       "--total-timesteps", "1e5", "--time-budget-min", "0.15", "--budget-clock", clock, "--out",
+                       str(out), "--no-progress", "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1",
+                       "designs={deep_green=2}", "eval={suite='quick',freq_steps=1000000000}"]) == 0
     meta = json.loads((out / "policy.json").read_text())
-    assert meta["stopped_by"] == "time_budget" and meta["time_budget_min"] == 0.15
+    assert meta["stopped_by"] == "time_budget" and meta["time_budget_min"] == 0.15 and meta["budget_clock"] == clock
     assert 0 < meta["timesteps"] < 1e5
-    assert 9.0 <= meta["wall_clock_s"] < 9.0 + 30.0
+    spent = meta["wall_clock_s"] if clock == "wall" else meta["cpu_time_s"]
+    assert 9.0 <= spent < 9.0 + 30.0 and meta["cpu_time_s"] <= meta["wall_clock_s"] + 1.0
     assert meta["env_steps_per_s"] == pytest.approx(meta["timesteps"] / meta["wall_clock_s"])
     assert len(meta["load_average_start"]) == 3 and len(meta["load_average_end"]) == 3
     load_policy(out)                                          # saved with its statistics

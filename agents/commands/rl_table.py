@@ -53,7 +53,8 @@ def table_config(path, args) -> dict:
     """The table's config file with the command line's overrides; checked."""
     cfg = load_toml(resolve_config(path, "rl_table"))
     for key, value in (("budget_min", args.budget_min), ("seeds", args.seeds), ("parallel", args.parallel),
-                       ("suites", args.suites), ("selection", args.selection), ("model", args.model)):
+                       ("suites", args.suites), ("selection", args.selection), ("model", args.model),
+                       ("clock", args.clock)):
         if value is not None:
             cfg[key] = value
     algorithms = cfg.get("algorithms", {})
@@ -72,6 +73,8 @@ def table_config(path, args) -> dict:
         raise SystemExit("rl-table: no seeds")
     if float(cfg.get("budget_min", 0)) <= 0:
         raise SystemExit(f"rl-table budget_min: must be positive, got {cfg.get('budget_min')}")
+    if cfg.setdefault("clock", "wall") not in ("wall", "cpu"):
+        raise SystemExit(f"rl-table clock: {cfg['clock']!r} is not one of ['wall', 'cpu']")
     if cfg.get("model", "best") not in ("best", "final"):
         raise SystemExit(f"rl-table model: {cfg['model']!r} is not one of ['best', 'final']")
     stems = [Path(s).stem for s in cfg["suites"]]
@@ -184,7 +187,8 @@ def schedule(cfg: dict, out: Path, cpus: list[int], extra: list[str]) -> list[st
 
                         shutil.rmtree(r)
                     return kite_env_command("train", "--algo", a, "--config", c, "--seed", s, "--time-budget-min",
-                                            cfg["budget_min"], "--cpu", core, "--out", r, "--no-progress",
+                                            cfg["budget_min"], "--budget-clock", cfg["clock"], "--cpu", core,
+                                            "--out", r, "--no-progress",
                                             *(["--hyperparams", *h] if h else []))
                 commands.append(train)
             for suite in cfg["suites"]:
@@ -232,7 +236,7 @@ def read_evaluations(run: Path) -> np.ndarray | None:
 
 def collect(cfg: dict, out: Path) -> dict:
     suites = [Path(s).stem for s in cfg["suites"]]
-    report = {"budget_min": cfg["budget_min"], "seeds": cfg["seeds"], "suites": suites,
+    report = {"budget_min": cfg["budget_min"], "clock": cfg["clock"], "seeds": cfg["seeds"], "suites": suites,
               "selection": Path(cfg["selection"]).stem, "model": cfg.get("model", "best"), "baseline": {},
               "algorithms": {}}
     for suite in [report["selection"], *suites]:
@@ -249,7 +253,8 @@ def collect(cfg: dict, out: Path) -> dict:
             model = selected_model(run, report["model"])
             best_meta = json.loads((model.parent / META_FILE).read_text()) if model.parent != run else {}
             entry = {"seed": seed, "run": str(run), "model": str(model), "timesteps": meta["timesteps"],
-                     "wall_clock_s": meta["wall_clock_s"], "env_steps_per_s": meta["env_steps_per_s"],
+                     "wall_clock_s": meta["wall_clock_s"], "cpu_time_s": meta.get("cpu_time_s"),
+                     "env_steps_per_s": meta["env_steps_per_s"],
                      "selected_at_timesteps": best_meta.get("selected_at_timesteps", meta["timesteps"]),
                      "load_average": [meta.get("load_average_start"), meta.get("load_average_end")],
                      "command": meta["command"],
@@ -272,7 +277,7 @@ def repeat_command(meta: dict) -> str:
         if skip:
             skip = False
             continue
-        if w in ("--time-budget-min", "--total-timesteps", "--cpu"):
+        if w in ("--time-budget-min", "--budget-clock", "--total-timesteps", "--cpu"):
             skip = True
             continue
         out.append(w)
@@ -292,25 +297,27 @@ TABLE_FIGURES = (("mean power kW", "mean_power_kw", "{:.0f}"), ("return", "retur
 
 def markdown(report: dict) -> str:
     suites = report["suites"]
-    head = ["algorithm", "seeds", "env steps (M)", "wall-clock min", "env-steps/s"]
+    head = ["algorithm", "seeds", "env steps (M)", "wall-clock min", "CPU min", "env-steps/s"]
     for s in suites:
         head += [f"{s}: {label}" for label, _, _ in TABLE_FIGURES]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for algo, runs in report["algorithms"].items():
         row = [algo, str(len(runs)), mean_std([r["timesteps"] / 1e6 for r in runs], "{:.2f}"),
                mean_std([r["wall_clock_s"] / 60 for r in runs], "{:.1f}"),
+               mean_std([r["cpu_time_s"] / 60 for r in runs if r["cpu_time_s"] is not None], "{:.1f}"),
                mean_std([r["env_steps_per_s"] for r in runs], "{:.0f}")]
         for s in suites:
             row += [mean_std([r["suites"][s][key] for r in runs if s in r["suites"]], fmt) for _, key, fmt in
                     TABLE_FIGURES]
         lines.append("| " + " | ".join(row) + " |")
     base = report["baseline"]
-    row = ["baseline", "-", "-", "-", "-"]
+    row = ["baseline", "-", "-", "-", "-", "-"]
     for s in suites:
         row += [fmt.format(base[s][key]) if s in base else "-" for _, key, fmt in TABLE_FIGURES]
     lines.append("| " + " | ".join(row) + " |")
     n = {s: (base.get(s) or {}).get("scenarios", "?") for s in suites}
-    notes = [f"Each run {report['budget_min']:g} min of wall clock on one core; mean ± std over seeds "
+    clock = "wall clock" if report["clock"] == "wall" else "CPU time"
+    notes = [f"Each run {report['budget_min']:g} min of {clock} on one core; mean ± std over seeds "
              f"{report['seeds']}; the model is the run's {report['model']} "
              f"({'best evaluation on the ' + report['selection'] + ' suite' if report['model'] == 'best' else 'final'}"
              "). Per suite: mean electrical power over its scenarios, summed return, terminations (of "
@@ -323,7 +330,8 @@ def write_csv(report: dict, path: Path) -> None:
     for algo, runs in report["algorithms"].items():
         for r in runs:
             row = {"algorithm": algo, "seed": r["seed"], "timesteps": r["timesteps"],
-                   "wall_clock_s": round(r["wall_clock_s"], 1), "env_steps_per_s": round(r["env_steps_per_s"], 1),
+                   "wall_clock_s": round(r["wall_clock_s"], 1), "cpu_time_s": r["cpu_time_s"],
+                   "env_steps_per_s": round(r["env_steps_per_s"], 1),
                    "selected_at_timesteps": r["selected_at_timesteps"]}
             for s in report["suites"]:
                 for _, key, _ in TABLE_FIGURES:
@@ -365,7 +373,7 @@ def plot_curves(report: dict, out: Path) -> Path | None:
         # against wall clock: each seed held at its last evaluation, mean and range over seeds
         held = []
         for d in data:
-            t = d[:, 1] / 60.0
+            t = d[:, 1 if report["clock"] == "wall" or d.shape[1] < 5 else 4] / 60.0
             idx = np.searchsorted(t, grid, side="right") - 1
             held.append(np.where(idx >= 0, d[np.clip(idx, 0, None), 2], np.nan))
         held = np.array(held)
@@ -385,7 +393,7 @@ def plot_curves(report: dict, out: Path) -> Path | None:
             ax.axhline(base["return"] / n, color="k", ls="--", label=f"baseline on {report['selection']}")
         ax.grid(True, alpha=0.3)
         ax.set_ylabel(f"mean return on the {report['selection']} suite")
-    axes[0].set_xlabel("wall-clock time (min, one core)")
+    axes[0].set_xlabel(f"{'wall-clock' if report['clock'] == 'wall' else 'CPU'} time (min, one core)")
     axes[0].set_title("against time: mean and range over seeds")
     axes[1].set_xscale("log")
     axes[1].set_xlabel("env steps")
@@ -413,6 +421,8 @@ def main(argv=None) -> int:
     ap.add_argument("--suites", nargs="+", default=None, help="the reported suites")
     ap.add_argument("--selection", default=None, help="the suite that selects each run's best model")
     ap.add_argument("--model", choices=("best", "final"), default=None)
+    ap.add_argument("--clock", choices=("wall", "cpu"), default=None,
+                    help="what the budget counts (wall: the table's rule; cpu: fair on a loaded machine)")
     ap.add_argument("--hyperparams", nargs="*", default=[], help="key=value overrides for every run")
     ap.add_argument("--out", type=Path, default=Path("out/rl_table"))
     ap.add_argument("--report-only", action="store_true", help="only the table of the runs already in --out")

@@ -6,7 +6,8 @@
                    [--threads 1] [--hyperparams n_steps=64 ...]
 
 ``--time-budget-min`` stops the run at a wall-clock budget (counted from the start of the run:
-envs, model, warm start, learning and the evaluations in the loop) and saves the model with its
+envs, model, warm start, learning and the evaluations in the loop; with ``--budget-clock cpu`` the
+process's CPU time instead, which a loaded machine does not stretch) and saves the model with its
 statistics as at the end of any run; ``--total-timesteps`` (default the config's ``n_timesteps``)
 is then an upper bound. ``policy.json`` records the steps reached, the wall-clock time, the
 end-to-end env-steps per second and the machine's load average; ``--total-timesteps`` with the
@@ -122,6 +123,8 @@ def main(argv=None) -> int:
     ap.add_argument("--total-timesteps", type=float, default=None)
     ap.add_argument("--time-budget-min", type=float, default=None,
                     help="stop at this wall-clock budget (minutes, the whole run) and save as at the end")
+    ap.add_argument("--budget-clock", choices=("wall", "cpu"), default="wall",
+                    help="what --time-budget-min counts: wall-clock time, or the process's CPU time")
     ap.add_argument("--cpu", default=None, help="pin the run to these cores (e.g. 1, or 0,1)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--resume", type=Path, default=None,
@@ -139,6 +142,7 @@ def main(argv=None) -> int:
     pin_to_cpus(args.cpu)
     set_threads(args.threads)
     t_start = time.perf_counter()
+    cpu_start = time.process_time()
     load_start = os.getloadavg()
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -201,7 +205,8 @@ def main(argv=None) -> int:
             "warm_start": warm_start, "behaviour_cloning": None, "residual": residual, "threads": args.threads,
             "resumed_from": str(args.resume) if args.resume else None,
             "design_env_kwargs": design_kwargs, "design_factors": group_factors,
-            "time_budget_min": args.time_budget_min, "cpu": args.cpu, "load_average_start": load_start,
+            "time_budget_min": args.time_budget_min, "budget_clock": args.budget_clock, "cpu": args.cpu,
+            "load_average_start": load_start,
             "command": " ".join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
 
@@ -268,22 +273,25 @@ def main(argv=None) -> int:
                 new = not (run / EVALUATIONS_FILE).exists()
                 with open(run / EVALUATIONS_FILE, "a") as f:
                     if new:
-                        f.write("timesteps,wall_clock_s,mean_return,mean_power_kw\n")
+                        f.write("timesteps,wall_clock_s,mean_return,mean_power_kw,cpu_time_s\n")
                     f.write(f"{self.num_timesteps},{time.perf_counter() - t_start:.2f},{self.last_mean_reward:.6g},"
-                            f"{power_kw:.6g}\n")
+                            f"{power_kw:.6g},{time.process_time() - cpu_start:.2f}\n")
                 return result
             return True
 
-    class WallClockBudget(BaseCallback):
-        """Ends the run once the wall-clock budget, counted from the run's start, is spent."""
+    class TimeBudget(BaseCallback):
+        """Ends the run once the budget, counted from the run's start, is spent: wall-clock time, or
+        the process's CPU time (fair between runs on a loaded machine)."""
 
-        def __init__(self, budget_s: float):
+        def __init__(self, budget_s: float, clock: str):
             super().__init__()
             self.budget_s = budget_s
+            self.elapsed = (lambda: time.process_time() - cpu_start) if clock == "cpu" else \
+                (lambda: time.perf_counter() - t_start)
             self.stopped_at = None
 
         def _on_step(self) -> bool:
-            if time.perf_counter() - t_start < self.budget_s:
+            if self.elapsed() < self.budget_s:
                 return True
             self.stopped_at = int(self.num_timesteps)
             return False
@@ -297,7 +305,7 @@ def main(argv=None) -> int:
     ]
     budget = None
     if args.time_budget_min is not None:
-        budget = WallClockBudget(60.0 * args.time_budget_min)
+        budget = TimeBudget(60.0 * args.time_budget_min, args.budget_clock)
         callbacks.append(budget)
     t0 = time.perf_counter()
     model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
@@ -307,7 +315,8 @@ def main(argv=None) -> int:
     venv.save(str(run / NORMALIZE_FILE))
     wall = time.perf_counter() - t_start
     steps = int(model.num_timesteps)
-    meta.update(timesteps=steps, wall_clock_s=wall, warm_start_s=warm_s, learn_s=learn_s,
+    meta.update(timesteps=steps, wall_clock_s=wall, cpu_time_s=time.process_time() - cpu_start, warm_start_s=warm_s,
+                learn_s=learn_s,
                 env_steps_per_s=steps / max(wall, 1e-9),
                 stopped_by="time_budget" if budget is not None and budget.stopped_at is not None else "timesteps",
                 load_average_end=os.getloadavg())
