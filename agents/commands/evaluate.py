@@ -25,7 +25,7 @@ from agents import make_agent
 from agents.commands import pin_to_cpus, set_threads
 from agents.commands.benchmark import compare
 from agents.sb3 import model_path
-from kite_env.benchmark import run_suite
+from kite_env.benchmark import aggregate, run_suite
 
 
 def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -38,32 +38,36 @@ def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.cumsum(lengths), returns
 
 
+def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:
+    """The columns of a run's ``evaluations.csv`` (``agents.commands.train.EVALUATION_COLUMNS``)."""
+    if not path.exists():
+        return None
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else None
+
+
 def learning_curve(model_dir: Path, out: Path) -> Path | None:
-    """Plot the training episodes' returns (rolling mean) and the evaluations against PPO's
-    timesteps, and write both as CSV. Episodes flown during a DAgger warm start sit at negative
-    timesteps (the imitation's samples come before PPO's). From the run's ``monitor.csv`` and
-    ``evaluations.npz``, or from the CSVs shipped beside a model."""
+    """Plot a run's learning curve and write it as CSV: the training episodes' returns (rolling
+    mean; episodes of a DAgger warm start sit at negative timesteps, its samples come before the
+    algorithm's) and the evaluations on the run's eval suite as the benchmark measures them (mean
+    electrical power, terminations) against the baseline's power on that suite. From the run's
+    ``monitor.csv`` and ``evaluations.csv`` (beside a model or in its run's folder), or from the
+    ``learning_curve.csv`` and ``evaluations.csv`` shipped beside a model."""
     from agents.sb3 import run_metadata
 
     run = next((d for d in (model_dir, model_dir.parent) if (d / "monitor.csv").exists()), None)
     meta = run_metadata(model_dir / "model.zip")
-    evals = None
     if run is not None:
         steps, returns = read_monitor(run / "monitor.csv")
         steps = steps - float((meta.get("behaviour_cloning") or {}).get("samples", 0))
         window = max(1, len(returns) // 50)
         smooth = np.convolve(returns, np.ones(window) / window, mode="valid")
         curve = np.column_stack([steps[window - 1:], smooth])
-        if (run / "evaluations.npz").exists():
-            data = np.load(run / "evaluations.npz")
-            suite = (meta.get("hyperparams", {}).get("eval") or {}).get("suite", "quick")
-            baseline = np.mean([r["return"] for r in run_suite(lambda d: make_agent("baseline", design=d), suite)])
-            evals = np.column_stack([data["timesteps"], data["results"].mean(axis=1),
-                                     np.full(len(data["timesteps"]), baseline)])
+        evals = read_evaluations(run / "evaluations.csv")
     elif (model_dir / "learning_curve.csv").exists():
         curve = np.loadtxt(model_dir / "learning_curve.csv", delimiter=",", skiprows=1, ndmin=2)
-        if (model_dir / "evaluations.csv").exists():
-            evals = np.loadtxt(model_dir / "evaluations.csv", delimiter=",", skiprows=1, ndmin=2)
+        evals = read_evaluations(model_dir / "evaluations.csv")
     else:
         return None
     import matplotlib
@@ -73,24 +77,34 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
 
     out.mkdir(parents=True, exist_ok=True)
     np.savetxt(out / "learning_curve.csv", curve, delimiter=",", header="timesteps,mean_episode_return", comments="")
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(curve[:, 0] / 1e6, curve[:, 1], label="training episodes (stochastic, random scenarios; rolling mean)")
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    axes[0].plot(curve[:, 0] / 1e6, curve[:, 1], label="training episodes (stochastic, random scenarios; rolling mean)")
+    axes[0].set_ylabel("episode return (the training reward)")
+    suite = str((meta.get("hyperparams", {}).get("eval") or {}).get("suite", "quick"))
     if evals is not None:
-        np.savetxt(out / "evaluations.csv", evals, delimiter=",",
-                   header="timesteps,mean_eval_return,baseline_eval_return", comments="")
-        suite = Path((meta.get("hyperparams", {}).get("eval") or {}).get("suite", "eval")).stem
-        ax.plot(evals[:, 0] / 1e6, evals[:, 1], "o-", label=f"evaluation on the {suite} suite (deterministic)")
-        ax.axhline(evals[0, 2], color="C2", ls="--", label=f"baseline on the {suite} suite")
-    if curve[0, 0] < 0:
-        ax.axvspan(curve[0, 0] / 1e6, 0.0, color="0.9", label="DAgger warm start")
-    if meta.get("selected_at_timesteps"):
-        ax.axvline(meta["selected_at_timesteps"] / 1e6, color="k", ls=":", label="selected model")
-    ax.set_xlabel("PPO timesteps (millions)")
-    ax.set_ylabel("episode return")
+        if (run is not None) and out.resolve() != run.resolve():
+            import shutil
+
+            shutil.copy(run / "evaluations.csv", out / "evaluations.csv")
+        base = aggregate(run_suite(lambda d: make_agent("baseline", design=d), suite))
+        t = evals["timesteps"] / 1e6
+        axes[1].plot(t, evals["mean_power_kw"], "o-", label=f"evaluations on the {Path(suite).stem} suite")
+        ended = evals["terminations"] > 0
+        axes[1].plot(t[ended], evals["mean_power_kw"][ended], "rx", ms=9, label="with terminations")
+        axes[1].axhline(base["mean_power_w"] / 1e3, color="C2", ls="--",
+                        label=f"baseline ({base['termination_rate'] * base['scenarios']:.0f} terminations)")
+    axes[1].set_ylabel("mean electrical power (kW), deterministic")
+    for ax in axes:
+        if curve[0, 0] < 0:
+            ax.axvspan(curve[0, 0] / 1e6, 0.0, color="0.9", label="DAgger warm start")
+        if meta.get("selected_at_timesteps"):
+            ax.axvline(meta["selected_at_timesteps"] / 1e6, color="k", ls=":", label="selected model")
+        ax.set_xlabel(f"{str(meta.get('algo', '')).upper()} timesteps (millions)")
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[1]:
+            ax.legend(fontsize=8, loc="lower right")
     name = model_dir.parent.name if model_dir.name == "best" else model_dir.name
-    ax.set_title(f"learning curve: {name}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"learning curve: {name}")
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=100)
     plt.close(fig)

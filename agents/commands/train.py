@@ -27,7 +27,9 @@ each design's kites in ``g`` groups of randomly scaled kites, drawn once from th
 recorded in ``policy.json``), wrapped in ``VecMonitor`` and ``VecNormalize``. Every saved model has the
 statistics of the same moment beside it (``agents.sb3.statistics_path``): the final
 ``model.zip`` and ``vecnormalize.pkl``; the best evaluation on a fixed benchmark suite (the same
-scenarios as ``kite-env benchmark``) in ``best/``; SB3's checkpoints in ``checkpoints/``. The run's
+scenarios as ``kite-env benchmark``; ``eval = {suite, freq_steps, select}``, ``select`` "power": the
+fewest terminations and then the highest mean power, as the benchmark measures them, or "return")
+in ``best/``; SB3's checkpoints in ``checkpoints/``. The run's
 ``policy.json`` is written at the start and completed at the end. TensorBoard logs, a progress
 bar, one torch and one numba thread unless ``--threads`` says otherwise. Runs go under ``runs/``
 (ignored by git) unless ``--out``.
@@ -54,6 +56,8 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 from agents.commands import pin_to_cpus, set_threads
 from agents.sb3 import ALGORITHMS
 
@@ -62,7 +66,9 @@ META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "design_env_kwarg
              "normalize", "eval", "checkpoint_freq_steps", "behaviour_cloning", "residual", "critic_warmup_fraction")
 BEST_DIR = "best"
 CHECKPOINT_DIR = "checkpoints"
-EVALUATIONS_FILE = "evaluations.csv"      # timesteps, wall-clock and the suite's return and power per evaluation
+EVALUATIONS_FILE = "evaluations.csv"      # one row per evaluation on the eval suite:
+EVALUATION_COLUMNS = ("timesteps", "wall_clock_s", "cpu_time_s", "mean_return", "mean_power_kw", "terminations")
+SELECTIONS = ("power", "return")           # eval.select: which evaluation is the best
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -241,43 +247,62 @@ def main(argv=None) -> int:
                             training=False, norm_reward=False)
     best = run / BEST_DIR
 
-    class SaveBest(BaseCallback):
-        """On a new best evaluation: the model, the training statistics of that moment and the
-        metadata, together in ``best/``."""
-
-        def _on_step(self) -> bool:
-            best.mkdir(exist_ok=True)
-            steps = int(self.parent.num_timesteps)
-            self.model.save(str(best / MODEL_FILE))
-            venv.save(str(best / NORMALIZE_FILE))
-            (best / META_FILE).write_text(json.dumps(
-                {**meta, "timesteps": steps, "selected": f"best evaluation on the suite {ev.get('suite', 'quick')}",
-                 "selected_at_timesteps": steps, "best_mean_reward": float(self.parent.best_mean_reward)},
-                indent=1) + "\n")
-            return True
+    select = ev.get("select", "power")
+    if select not in SELECTIONS:
+        raise SystemExit(f"eval.select: {select!r} is not one of {list(SELECTIONS)}")
 
     class SuiteEval(EvalCallback):
-        """EvalCallback that also logs the suite's mean electrical power, and writes each evaluation
-        with its wall-clock time to ``evaluations.csv`` (learning curves against time)."""
+        """EvalCallback on a benchmark suite (one kite per scenario, one episode each) that measures
+        what the benchmark measures: the mean over scenarios of each episode's mean electrical power
+        and the terminations, with the return. Each evaluation goes to ``evaluations.csv`` with the
+        wall-clock and CPU time (learning curves against time). The best evaluation (``select``:
+        ``power``, the fewest terminations and then the highest mean power; or ``return``, SB3's mean
+        return) is saved in ``best/`` with the training statistics of that moment and its metadata."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.best_score = None
 
         def _log_success_callback(self, locals_, globals_):
             super()._log_success_callback(locals_, globals_)
-            self._powers.append(locals_["info"]["power_w"])
+            i, info = locals_["i"], locals_["info"]     # called for the steps of each kite's own episode only
+            self._energy[i] += info["power_w"]
+            self._samples[i] += 1
+            if locals_["done"] and info.get("termination_reason"):
+                self._ends += 1
 
         def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                self._powers = []
-                result = super()._on_step()
-                power_kw = float(sum(self._powers) / max(len(self._powers), 1)) / 1e3
-                self.logger.record("eval/mean_power_kw", power_kw)
-                new = not (run / EVALUATIONS_FILE).exists()
-                with open(run / EVALUATIONS_FILE, "a") as f:
-                    if new:
-                        f.write("timesteps,wall_clock_s,mean_return,mean_power_kw,cpu_time_s\n")
-                    f.write(f"{self.num_timesteps},{time.perf_counter() - t_start:.2f},{self.last_mean_reward:.6g},"
-                            f"{power_kw:.6g},{time.process_time() - cpu_start:.2f}\n")
-                return result
-            return True
+            if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
+                return True
+            self._energy = np.zeros(self.eval_env.num_envs)
+            self._samples = np.zeros(self.eval_env.num_envs)
+            self._ends = 0
+            result = super()._on_step()
+            power_kw = float(np.mean(self._energy / np.maximum(self._samples, 1))) / 1e3
+            self.logger.record("eval/mean_power_kw", power_kw)
+            self.logger.record("eval/terminations", self._ends)
+            new = not (run / EVALUATIONS_FILE).exists()
+            with open(run / EVALUATIONS_FILE, "a") as f:
+                if new:
+                    f.write(",".join(EVALUATION_COLUMNS) + "\n")
+                f.write(f"{self.num_timesteps},{time.perf_counter() - t_start:.2f},"
+                        f"{time.process_time() - cpu_start:.2f},{self.last_mean_reward:.6g},{power_kw:.6g},"
+                        f"{self._ends}\n")
+            score = (-self._ends, power_kw) if select == "power" else (self.last_mean_reward,)
+            if self.best_score is None or score > self.best_score:
+                self.best_score = score
+                self.save_best(power_kw)
+            return result
+
+        def save_best(self, power_kw: float) -> None:
+            best.mkdir(exist_ok=True)
+            steps = int(self.num_timesteps)
+            self.model.save(str(best / MODEL_FILE))
+            venv.save(str(best / NORMALIZE_FILE))
+            (best / META_FILE).write_text(json.dumps(
+                {**meta, "timesteps": steps, "selected": f"best evaluation on the suite {ev.get('suite', 'quick')} "
+                 f"by {select}", "selected_at_timesteps": steps, "selected_mean_return": float(self.last_mean_reward),
+                 "selected_mean_power_kw": power_kw, "selected_terminations": self._ends}, indent=1) + "\n")
 
     class TimeBudget(BaseCallback):
         """Ends the run once the budget, counted from the run's start, is spent: wall-clock time, or
@@ -300,8 +325,7 @@ def main(argv=None) -> int:
         CheckpointCallback(save_freq=max(1, int(cfg.get("checkpoint_freq_steps", 1e6)) // n_envs),
                            save_path=str(run / CHECKPOINT_DIR), save_vecnormalize=True),
         SuiteEval(eval_env, n_eval_episodes=len(suite), eval_freq=max(1, int(ev.get("freq_steps", 5e5)) // n_envs),
-                  best_model_save_path=None, log_path=str(run), deterministic=True, callback_on_new_best=SaveBest(),
-                  verbose=0),
+                  best_model_save_path=None, log_path=str(run), deterministic=True, verbose=0),
     ]
     budget = None
     if args.time_budget_min is not None:
