@@ -353,6 +353,14 @@ def _in_downwash(design, surfaces, alpha_deg, beta_deg, speed, r, eps_deg) -> np
     return _run(design, alpha_deg - eps_deg, beta_deg, speed, r, 0.0, include=set(surfaces))
 
 
+def _reference_speed(speed) -> float:
+    """The grid's middle speed level (the lower of the two middle ones for an even count): the
+    summaries at one speed need a level the post-stall blend was anchored at, which a median of
+    an even count is not."""
+    levels = np.unique(np.asarray(speed, dtype=float))
+    return float(levels[(levels.size - 1) // 2])
+
+
 def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     """Run the design's grid and return the corrected body-frame table.
 
@@ -375,7 +383,7 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     pts = np.array(list(itertools.product(alpha, beta, speed, rhat)))
     a, b, v, rh = pts.T
     r = rh * 2.0 * v / design.reference_span_m
-    ratio, fin_info = fin_slope_ratio(design, float(np.median(speed)))
+    ratio, fin_info = fin_slope_ratio(design, _reference_speed(speed))
     strips = design.geometry.surface(main_wing).strips()
     areas = np.array([st.width_m * st.chord_m for st in strips])
     quarter = np.array([st.mid_chord_m - 0.25 * st.chord_m * st.chord_axis for st in strips])
@@ -417,10 +425,10 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
                        "surfaces": [ps.describe() for ps in post]},
         "damping_derivatives": damping_derivatives(design, main_wing),
     }
-    prov["drag_budget"] = drag_budget(design, main_wing, washed, float(np.median(speed)), post, k_induced)
+    prov["drag_budget"] = drag_budget(design, main_wing, washed, _reference_speed(speed), post, k_induced)
     if washed:
         prov["downwash"] = downwash_summary(design, main_wing, washed, speed, post)
-        prov["pitch_stiffness"] = pitch_stiffness(design, main_wing, washed, float(np.median(speed)), post,
+        prov["pitch_stiffness"] = pitch_stiffness(design, main_wing, washed, _reference_speed(speed), post,
                                                   k_induced)
     return CoefficientTable(inputs, outputs, "body_frd", "wind", "deflection",
                             tuple(design.mass_centre_design_m), prov)
@@ -445,7 +453,7 @@ def _post_stall_rows(post, a, b, v, design) -> np.ndarray:
 def downwash_summary(design, main_wing, washed, speed, post) -> dict:
     """``eps0`` and ``d eps / d alpha`` of the lifting-line downwash (linear part, -4..8 deg)."""
     a = np.arange(-4.0, 8.01, 1.0)
-    v = np.full_like(a, float(np.median(speed)))
+    v = np.full_like(a, _reference_speed(speed))
     eps = downwash_deg(design, main_wing, a, v, post)
     slope, eps0 = np.polyfit(a, eps, 1)
     return {"model": "eps = 2 CL_w / (pi AR_w), Prandtl lifting line, far wake (Nelson 1998, eqs. 2.23-2.24)",
