@@ -22,10 +22,23 @@ rudder can turn:
    conditional integration (anti-windup).
 4. Inversion: the turn-rate law ``chi_dot = -c1 v_a (delta - c0)`` identified from constant-rudder
    runs by ``scripts/tune_baseline.py``, then a command rate limit.
-
-Sign chain: a positive rudder turns the kite to starboard, which seen from the swivel (looking at
-the kite's underside) lowers the course angle, hence the minus sign in the law; the right-end
-up-loop lowers the course (positive rudder), the left-end one raises it.
+5. Depowering above rated (an outer loop, as a kite's controller moves its path towards the edge
+   of the flow window when the flow exceeds what the kite is rated for). Above rated power the
+   turbine sheds thrust, so the kite flies faster and pulls harder the more the flow exceeds the
+   rated speed. The loop holds the kite's mean apparent speed ``V_m`` (averaged over
+   ``depower_time_s``) at most ``V_t = depower_speed_factor`` times the turbine's rated speed (the
+   hub speed at which it makes its rated power, ``(P_rated / (eta_gen C_P rho A / 2))^(1/3)``) by
+   moving the figure eight away from the window's centre, where the flow normal to the tether and
+   so the kite's speed fall as ``cos(elevation) cos(azimuth)``: up first, by at most
+   ``depower_rise`` of the room between the eight's top and the band's ceiling (the rest is left
+   for the overshoot of the up-loops at speed), then sideways in azimuth by at most
+   ``depower_azimuth_deg``. One depowering angle ``theta`` (rise, then sideways shift) sets the
+   speed factor ``f(theta) = cos(phi0 + rise) / cos(phi0) cos(shift)``. ``theta`` is a feedforward
+   from the observed flow speed, ``f(theta_ff) = V_t / (k V_f)`` with ``k = depower_speed_ratio``
+   the kite's mean speed ratio on the reference eight above rated (identified by
+   ``scripts/tune_baseline.py``), plus an integral of ``ln(V_m / V_t) / depower_time_s`` that trims
+   what the feedforward misses. Below rated ``V_m`` stays under ``V_t``, ``theta`` at 0 and the
+   kite flies the env's reference eight.
 """
 
 from __future__ import annotations
@@ -44,7 +57,8 @@ from kite_env.path import FigureEight, closest_point_t, great_circle_t, lemnisca
 
 FLY_RIGHT, TURN_RIGHT, FLY_LEFT, TURN_LEFT = 0, 1, 2, 3
 # per-env memory
-M_READY, M_PHASE, M_INT, M_ERR, M_CMD, M_FLOOR, M_TOP, M_S, M_LAM0, M_PHI0, M_A, M_B = range(12)
+(M_READY, M_PHASE, M_INT, M_ERR, M_CMD, M_FLOOR, M_TOP, M_S, M_LAM0, M_PHI0, M_A, M_B, M_V_MEAN,
+ M_INT_DEPOWER, M_DEPOWER, M_RISE) = range(16)
 
 
 def default_config() -> dict:
@@ -67,6 +81,13 @@ def default_config() -> dict:
         "c1": 0.11,                      # rad/m: chi_dot = -c1 v_a (delta - c0), identified per design
         "c0": 0.0,                       # rad
         "min_speed_m_s": 1.0,            # floor of v_a in the inversion
+        "depower_speed_factor": 1.25,    # mean apparent speed held at most this x the turbine's rated speed
+                                         # (0: no depowering)
+        "depower_speed_ratio": 9.0,      # the kite's mean apparent speed / flow speed on the reference eight
+                                         # above rated (the feedforward's; identified per design)
+        "depower_time_s": 20.0,          # s, averaging time of the apparent speed and the integral's time constant
+        "depower_rise": 0.5,             # fraction of the room above the eight that it may rise by
+        "depower_azimuth_deg": 30.0,     # deg, largest sideways shift of the eight (after the rise)
         "control_period_s": 0.1,
         "tuning": "",                    # how the values were found (scripts/tune_baseline.py)
     }
@@ -89,7 +110,7 @@ class FigureEightController(Agent):
     default the env's defaults).
     """
 
-    memory_size = 12
+    memory_size = 16
 
     def __init__(self, design: KiteDesign | str = "deep_green", config: dict | None = None,
                  env_config: dict | None = None):
@@ -108,6 +129,24 @@ class FigureEightController(Agent):
         check_number("baseline.c1", c["c1"], 0.0, 10.0, lo_open=True)
         check_number("baseline.turn_radius_deg", c["turn_radius_deg"], 1.0, 60.0)
         check_number("baseline.authority", c["authority"], 0.0, 1.0, lo_open=True)
+        check_number("baseline.depower_speed_factor", c["depower_speed_factor"], 0.0, 10.0)
+        check_number("baseline.depower_speed_ratio", c["depower_speed_ratio"], 0.1, 100.0)
+        check_number("baseline.depower_time_s", c["depower_time_s"], 0.1, 1000.0)
+        check_number("baseline.depower_rise", c["depower_rise"], 0.0, 1.0)
+        check_number("baseline.depower_azimuth_deg", c["depower_azimuth_deg"], 0.0, 80.0)
+        self.depower_speed_m_s = c["depower_speed_factor"] * rated_speed_m_s(self.design)
+
+    def depowered_path(self, m, theta: float | None = None) -> tuple[float, float, float, float]:
+        """The figure eight's parameters at a depowering angle (default the memory's): risen by up
+        to the memory's largest rise, then shifted sideways (module docstring, item 5)."""
+        theta = m[M_DEPOWER] if theta is None else theta
+        rise = min(theta, m[M_RISE])
+        return m[M_LAM0] + theta - rise, m[M_PHI0] + rise, m[M_A], m[M_B]
+
+    def speed_factor(self, m, theta: float) -> float:
+        """``cos(phi0 + rise) / cos(phi0) cos(shift)`` at a depowering angle."""
+        lam, phi, _, _ = self.depowered_path(m, theta)
+        return math.cos(phi) / math.cos(m[M_PHI0]) * math.cos(lam - m[M_LAM0])
 
     def water_depth(self, obs: np.ndarray) -> float:
         """From the margins: (depth - s)/W + (height - b)/W = 1 - (s + b)/W, since depth + height = W."""
@@ -143,7 +182,11 @@ class FigureEightController(Agent):
             path = self.reference_path(self.water_depth(obs))
             m[M_LAM0], m[M_PHI0], m[M_A], m[M_B] = path.params
             m[M_S] = _join_parameter(path, az, el, course)
+            m[M_RISE] = self.config["depower_rise"] * max(m[M_TOP] - m[M_PHI0] - path.extent_rad()[1], 0.0)
+            m[M_INT_DEPOWER] = 0.0
+            m[M_V_MEAN] = self.config["depower_speed_ratio"] * v_f * self.speed_factor(m, self._feedforward(m, v_f))
             m[M_READY] = 1.0
+        self._depower(m, v_a, v_f, dt)
         omega_max = c["authority"] * c["c1"] * v_a * self.delta_max
         self._omega_max = omega_max
         if c["guidance"] == "lookahead":
@@ -158,6 +201,36 @@ class FigureEightController(Agent):
         m[M_CMD] = cmd
         return cmd
 
+    def _feedforward(self, m, v_f) -> float:
+        """The depowering angle whose speed factor brings ``k V_f`` to the target (bisection: the
+        factor falls monotonically with the angle), 0 below rated."""
+        c = self.config
+        if self.depower_speed_m_s <= 0.0:
+            return 0.0
+        wanted = self.depower_speed_m_s / (c["depower_speed_ratio"] * v_f)
+        lo, hi = 0.0, m[M_RISE] + math.radians(c["depower_azimuth_deg"])
+        if wanted >= 1.0:
+            return 0.0
+        if self.speed_factor(m, hi) >= wanted:
+            return hi
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.speed_factor(m, mid) > wanted else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    def _depower(self, m, v_a, v_f, dt):
+        """The outer loop (module docstring, item 5): the feedforward follows the flow at once,
+        the integral (``M_INT_DEPOWER``) trims it, held so that the angle stays in its range."""
+        if self.depower_speed_m_s <= 0.0:
+            return
+        c = self.config
+        theta_max = m[M_RISE] + math.radians(c["depower_azimuth_deg"])
+        theta_ff = self._feedforward(m, v_f)
+        m[M_V_MEAN] += (v_a - m[M_V_MEAN]) * dt / c["depower_time_s"]
+        integral = m[M_INT_DEPOWER] + math.log(m[M_V_MEAN] / self.depower_speed_m_s) * dt / c["depower_time_s"]
+        m[M_INT_DEPOWER] = min(max(integral, -theta_ff), theta_max - theta_ff)
+        m[M_DEPOWER] = theta_ff + m[M_INT_DEPOWER]
+
     def _pid(self, m, err, dt, omega_ff=0.0):
         """Desired turn rate from the course error, with conditional integration (anti-windup)."""
         c = self.config
@@ -170,7 +243,7 @@ class FigureEightController(Agent):
 
     def _lookahead(self, m, az, el, course, dt):
         c = self.config
-        params = (m[M_LAM0], m[M_PHI0], m[M_A], m[M_B])
+        params = self.depowered_path(m)
         s, _, _ = closest_point_t(az, el, *params, m[M_S], c["window"])
         m[M_S] = s
         _, phi, dl, dp = lemniscate_t(s, *params)
@@ -207,6 +280,16 @@ class FigureEightController(Agent):
         # the commanded turn: course rate v_g / (R rho), lowering the course at the right end
         rate = v_g / (self.radius * math.radians(c["turn_radius_deg"]))
         return -rate if phase == TURN_RIGHT else rate
+
+
+def rated_speed_m_s(design: KiteDesign) -> float:
+    """The apparent speed at which the turbine makes its rated electrical power at its design point,
+    ``(P_rated / (eta_gen C_P rho A / 2))^(1/3)`` (m/s; 0 for a design without a turbine)."""
+    t = design.turbine
+    per_speed_cubed = t.generator_efficiency * t.power_coefficient * 0.5 * design.water_density_kg_m3 * t.disc_area_m2
+    if t.count == 0 or per_speed_cubed <= 0.0:
+        return 0.0
+    return (t.rated_power_w / per_speed_cubed) ** (1.0 / 3.0)
 
 
 def _join_parameter(path: FigureEight, az: float, el: float, course: float) -> float:
