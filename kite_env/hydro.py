@@ -840,7 +840,47 @@ def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, 
         y3 += a3 * w
         y4 += a4 * w
         y5 += a5 * w
+    if alpha > envelope[0, 1] or alpha < envelope[0, 0]:
+        y0, y1, y4 = beyond_table_alpha_t(alpha, envelope[0, 0], envelope[0, 1], y0, y1, y4)
     return y0, y1, y2, y3, y4, y5, clamped
+
+
+# Drag coefficient of the kite broadside to the flow (alpha 90 deg), on the wing area: a finite flat
+# plate's, Viterna and Corrigan's CD_max = 1.11 + 0.018 AR (NASA CP-2230, 1982), 1.14-1.31 for the
+# aspect ratios 1.7-11 of the designs here (Hoerner, Fluid-Dynamic Drag 3-16: 1.17 for a square plate)
+FLAT_PLATE_CD_MAX = 1.2
+BEYOND_TABLE_BLEND_RAD = math.radians(30.0)
+
+
+@njit(**_JIT_FAST)
+def beyond_table_alpha_t(alpha, alpha_lo, alpha_hi, cd_edge, cl_edge, cpitch_edge):
+    """``(CD, CL, Cpitch)`` at an angle of attack beyond the table's, from the values at its nearer
+    edge (the clamped surface's).
+
+    The table ends past the stall (its post-stall rows already follow Viterna and Corrigan), but a
+    kite at slack water, on the seabed or tumbling sees any angle up to +-180 deg. There the lift
+    and drag become a flat plate's, ``CL = CD_max / 2 sin 2 alpha`` and ``CD = CD_max sin^2 alpha``
+    (its normal force ``CN = CD_max sin alpha``: no lift broadside, at 90 deg, and a plate's with
+    the flow from behind), reached from the edge's values by a weight ``(1 - d / 30 deg)^2`` over
+    the first 30 deg ``d`` past the edge, so that they are continuous there. The pitching moment
+    follows the normal force, ``Cpitch = Cpitch_edge CN / CN_edge`` (the centre of pressure stays
+    where the edge has it, aft of the mass centre for a kite with a tail, which turns a kite
+    broadside or flown backwards back into the flow). Holding the edge's values instead puts the
+    lift of 30 deg on a kite broadside to the flow, pushing it along its own x axis. The lateral
+    coefficients keep their edge values (the clamp).
+    """
+    edge = alpha_hi if alpha > alpha_hi else alpha_lo
+    d = abs(alpha - edge)
+    w = 1.0 - d / BEYOND_TABLE_BLEND_RAD
+    w = w * w if w > 0.0 else 0.0
+    s_edge, c_edge, s, c = math.sin(edge), math.cos(edge), math.sin(alpha), math.cos(alpha)
+    cl = FLAT_PLATE_CD_MAX * s * c + w * (cl_edge - FLAT_PLATE_CD_MAX * s_edge * c_edge)
+    cd = max(FLAT_PLATE_CD_MAX * s * s + w * (cd_edge - FLAT_PLATE_CD_MAX * s_edge * s_edge), 0.0)
+    cn_edge = cl_edge * c_edge + cd_edge * s_edge
+    cpitch = cpitch_edge
+    if abs(cn_edge) > 0.1:
+        cpitch = cpitch_edge * (cl * c + cd * s) / cn_edge
+    return cd, cl, cpitch
 
 
 @njit(**_JIT)

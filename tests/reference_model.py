@@ -65,7 +65,18 @@ def surface_numpy(surface, alpha, beta, speed, yaw_rate, rudder) -> np.ndarray:
         w = legendre[0][:n0]
     for v in range(1, 5):
         w = np.multiply.outer(w, legendre[v][: surface.shape[v]])
-    return surface.coef @ w.ravel()
+    c = surface.coef @ w.ravel()
+    a_lo, a_hi = surface.envelope[0]
+    if not a_lo <= alpha <= a_hi:
+        # beyond the table: a flat plate broadside (CD_max 1.2), reached from the edge over 30 deg
+        edge = a_hi if alpha > a_hi else a_lo
+        weight = max(0.0, 1.0 - abs(alpha - edge) / np.radians(30.0)) ** 2
+        normal_edge = c[1] * np.cos(edge) + c[0] * np.sin(edge)
+        c[0] = max(0.0, 1.2 * np.sin(alpha) ** 2 + weight * (c[0] - 1.2 * np.sin(edge) ** 2))
+        c[1] = 0.6 * np.sin(2.0 * alpha) + weight * (c[1] - 0.6 * np.sin(2.0 * edge))
+        if abs(normal_edge) > 0.1:      # the pitching moment follows the normal force
+            c[4] *= (c[1] * np.cos(alpha) + c[0] * np.sin(alpha)) / normal_edge
+    return c
 
 
 class ReferenceFlow:

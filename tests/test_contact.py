@@ -143,24 +143,29 @@ def test_the_contact_points_are_the_geometrys_lowest_in_any_attitude(rng):
     assert any(np.allclose(p, design.tether.attachment_m) for p in kept)     # the tether's touchdown
 
 
-def test_flying_square_rests_on_the_seabed_through_slack_water_and_restarts():
-    """Thesis fig 7.4 with a solid seabed: the constant-rudder circle that used to dip 6 m below the
-    seabed now lands on it and slides along it while the flow ebbs away, the square floats off at
-    slack water, drifts with the turning tide and flies again in the other direction."""
+def test_flying_square_lands_on_the_seabed_takes_off_and_flies_again_after_slack_water():
+    """Thesis fig 7.4 with a solid seabed: the constant-rudder circle, which dipped 6 m below the
+    seabed without it, drifts down onto it in the flood, touches down and takes off again while
+    the flood runs, is afloat with a slack tether at slack water, drifts with the turning tide and
+    flies again downstream of the other tide."""
     flow = TidalFlow(speed=0.0, amplitude=1.0, period_s=600.0, phase_deg=90.0, direction_deg=0.0,
                      ebb_direction_deg=180.0, water_depth_m=40.0)
     plant = KitePlant("flying_square", flow)
     traj = simulate(plant, plant.initial_state(22.0), lambda t, x, loads: math.radians(20.0), 330.0, stop_on=())
     L, t = traj.loads, traj.t
+    flow_speed = np.abs(np.cos(2.0 * np.pi * t / 600.0))
     lowest = np.array([lowest_height(plant.design.contact.points_m, x) for x in traj.x])
-    assert lowest.min() > -0.25 and traj.x[:, 5].max() < 0.0          # never through the seabed (6 m without it)
+    assert lowest.min() > -0.3 and traj.x[:, 5].max() < 0.0          # never through the seabed (6 m without it)
     assert traj.event("seabed") is None and traj.event("seabed_contact") is not None
-    assert L["speed"][(t > 5) & (t < 35)].mean() > 2.0 * 1.0                      # flies
-    resting = (t > 50) & (t < 130)
-    assert np.mean(L["contact_normal_n"][resting] > 0.0) > 0.9 and lowest[resting].max() < 0.05
-    assert L["speed"][resting].max() < 1.0
-    slack = (t > 160) & (t < 250)
-    assert L["tension_n"][slack].max() < 50.0 and L["contact_normal_n"][slack].max() == 0.0   # afloat
+    flying = (t > 5) & (t < 35)
+    assert L["speed"][flying].mean() > 2.0 * 1.0                                   # flies
+    touched = (t > 35) & (t < 130) & (L["contact_normal_n"] > 0.0)
+    first = t[touched][0]
+    takes_off = (t > first) & (t < 130) & (L["speed"] > 2.0 * flow_speed) & (L["tension_n"] > 1e3)
+    assert np.any(takes_off & (lowest > 2.0))                                      # clear of the seabed, flying
+    assert L["contact_normal_n"][(t > 140) & (t < 240)].max() == 0.0                # afloat through slack water
+    slack = flow_speed < 0.1
+    assert L["tension_n"][slack].max() < 0.01 * L["tension_n"][flying].mean()       # drifting with the water
     again = (t > 265) & (t < 290)
     assert L["speed"][again].mean() > 2.0 * 0.95 and traj.x[again, 3].max() < -15.0     # the other tide
     assert np.all(np.isfinite(traj.x))

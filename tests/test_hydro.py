@@ -352,3 +352,32 @@ def test_geometry_rot_y180_rows_are_read_as_computed_by_hand(tmp_path):
     np.testing.assert_allclose(body.outputs, [[0.03, 0.8, 0.0, -0.01, -0.02, -0.004],
                                               [cd, cl, csf, 0.05, 0.07, -0.02]], atol=1e-12)
     np.testing.assert_allclose(body.moment_reference_m, [-1.0, 0.0, -2.0])
+
+
+@pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale", "flying_square"])
+def test_beyond_the_table_the_kite_is_a_flat_plate(name, designs):
+    """Past the table's alpha (a kite broadside to the flow, flown backwards, tumbling on the seabed)
+    lift and drag become a flat plate's, CL = 0.6 sin 2a and CD = 1.2 sin^2 a, reached from the
+    table's edge over 30 deg so they are continuous there; the pitching moment follows the normal
+    force CL cos a + CD sin a; the lateral coefficients keep their edge values."""
+    s = designs[name].hydro
+    lo, hi = s.envelope[0]
+    beta, speed, rate, rudder = 0.05, float(np.mean(s.envelope[2])), 0.02, 0.03
+
+    def at(alpha):
+        return s.coefficients(np.array([alpha]), beta, speed, rate, rudder)[0]
+
+    for edge, outward in ((hi, 1.0), (lo, -1.0)):
+        inside, outside = at(edge), at(edge + outward * 1e-7)
+        np.testing.assert_allclose(outside, inside, atol=1e-6)               # continuous at the edge
+        normal_edge = inside[1] * math.cos(edge) + inside[0] * math.sin(edge)
+        for alpha in (edge + outward * math.radians(d) for d in (31.0, 60.0, 100.0)):
+            alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+            got = at(alpha)
+            assert got[0] == pytest.approx(1.2 * math.sin(alpha) ** 2, abs=1e-9)
+            assert got[1] == pytest.approx(0.6 * math.sin(2 * alpha), abs=1e-9)
+            normal = 0.6 * math.sin(2 * alpha) * math.cos(alpha) + 1.2 * math.sin(alpha) ** 3
+            assert got[4] == pytest.approx(inside[4] * normal / normal_edge, rel=1e-9)
+            np.testing.assert_array_equal(got[[2, 3, 5]], inside[[2, 3, 5]])
+    broadside = at(math.pi / 2)
+    assert broadside[1] == pytest.approx(0.0, abs=1e-12) and broadside[0] == pytest.approx(1.2)
