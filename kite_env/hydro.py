@@ -745,13 +745,20 @@ def fit_response_surface(table: CoefficientTable, span_m: float, symmetric: bool
 
 # --- compiled evaluation -----------------------------------------------------------------------
 
+ENVELOPE_TOLERANCE = 1e-8         # of an input's range
+
+
 @njit(**_JIT)
 def _scale(x, lo, hi):
+    """``x`` scaled to [-1, 1] over ``[lo, hi]`` and clamped, and whether it was outside. Within
+    ``ENVELOPE_TOLERANCE`` of the range past an edge counts as inside: the table stores its levels
+    to nine significant digits, so a rudder at its full deflection, the table's own last level,
+    would otherwise be outside."""
     s = 2.0 * (x - lo) / (hi - lo) - 1.0
     if s < -1.0:
-        return -1.0, True
+        return -1.0, s < -1.0 - 2.0 * ENVELOPE_TOLERANCE
     if s > 1.0:
-        return 1.0, True
+        return 1.0, s > 1.0 + 2.0 * ENVELOPE_TOLERANCE
     return s, False
 
 
