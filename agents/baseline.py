@@ -37,8 +37,11 @@ rudder can turn:
    from the observed flow speed, ``f(theta_ff) = V_t / (k V_f)`` with ``k = depower_speed_ratio``
    the kite's mean speed ratio on the reference eight above rated (identified by
    ``scripts/tune_baseline.py``), plus an integral of ``ln(V_m / V_t) / depower_time_s`` that trims
-   what the feedforward misses. Below rated ``V_m`` stays under ``V_t``, ``theta`` at 0 and the
-   kite flies the env's reference eight.
+   what the feedforward misses. The integral also holds the mean tension ``T_m`` (over the same
+   time, as a fraction of the breaking load) at most ``depower_tension_fraction``: its error is
+   the larger of ``ln(V_m / V_t)`` and ``ln(T_m / T_t) / 2`` (tension grows as the speed squared),
+   for a kite whose tether, not its turbine, sets the limit. Below rated both stay under their
+   limits, ``theta`` at 0 and the kite flies the env's reference eight.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from kite_env.path import FigureEight, closest_point_t, great_circle_t, lemnisca
 FLY_RIGHT, TURN_RIGHT, FLY_LEFT, TURN_LEFT = 0, 1, 2, 3
 # per-env memory
 (M_READY, M_PHASE, M_INT, M_ERR, M_CMD, M_FLOOR, M_TOP, M_S, M_LAM0, M_PHI0, M_A, M_B, M_V_MEAN,
- M_INT_DEPOWER, M_DEPOWER, M_RISE) = range(16)
+ M_INT_DEPOWER, M_DEPOWER, M_RISE, M_T_MEAN) = range(17)
 
 
 def default_config() -> dict:
@@ -85,6 +88,7 @@ def default_config() -> dict:
                                          # (0: no depowering)
         "depower_speed_ratio": 9.0,      # the kite's mean apparent speed / flow speed on the reference eight
                                          # above rated (the feedforward's; identified per design)
+        "depower_tension_fraction": 0.4, # mean tension held at most this fraction of the breaking load
         "depower_time_s": 20.0,          # s, averaging time of the apparent speed and the integral's time constant
         "depower_rise": 0.5,             # fraction of the room above the eight that it may rise by
         "depower_azimuth_deg": 30.0,     # deg, largest sideways shift of the eight (after the rise)
@@ -110,7 +114,7 @@ class FigureEightController(Agent):
     default the env's defaults).
     """
 
-    memory_size = 16
+    memory_size = 17
 
     def __init__(self, design: KiteDesign | str = "deep_green", config: dict | None = None,
                  env_config: dict | None = None):
@@ -131,6 +135,7 @@ class FigureEightController(Agent):
         check_number("baseline.authority", c["authority"], 0.0, 1.0, lo_open=True)
         check_number("baseline.depower_speed_factor", c["depower_speed_factor"], 0.0, 10.0)
         check_number("baseline.depower_speed_ratio", c["depower_speed_ratio"], 0.1, 100.0)
+        check_number("baseline.depower_tension_fraction", c["depower_tension_fraction"], 0.0, 1.0, lo_open=True)
         check_number("baseline.depower_time_s", c["depower_time_s"], 0.1, 1000.0)
         check_number("baseline.depower_rise", c["depower_rise"], 0.0, 1.0)
         check_number("baseline.depower_azimuth_deg", c["depower_azimuth_deg"], 0.0, 80.0)
@@ -184,9 +189,10 @@ class FigureEightController(Agent):
             m[M_S] = _join_parameter(path, az, el, course)
             m[M_RISE] = self.config["depower_rise"] * max(m[M_TOP] - m[M_PHI0] - path.extent_rad()[1], 0.0)
             m[M_INT_DEPOWER] = 0.0
+            m[M_T_MEAN] = 0.0
             m[M_V_MEAN] = self.config["depower_speed_ratio"] * v_f * self.speed_factor(m, self._feedforward(m, v_f))
             m[M_READY] = 1.0
-        self._depower(m, v_a, v_f, dt)
+        self._depower(m, v_a, v_f, float(obs[12]), dt)
         omega_max = c["authority"] * c["c1"] * v_a * self.delta_max
         self._omega_max = omega_max
         if c["guidance"] == "lookahead":
@@ -218,7 +224,7 @@ class FigureEightController(Agent):
             lo, hi = (mid, hi) if self.speed_factor(m, mid) > wanted else (lo, mid)
         return 0.5 * (lo + hi)
 
-    def _depower(self, m, v_a, v_f, dt):
+    def _depower(self, m, v_a, v_f, tension_ratio, dt):
         """The outer loop (module docstring, item 5): the feedforward follows the flow at once,
         the integral (``M_INT_DEPOWER``) trims it, held so that the angle stays in its range."""
         if self.depower_speed_m_s <= 0.0:
@@ -227,7 +233,10 @@ class FigureEightController(Agent):
         theta_max = m[M_RISE] + math.radians(c["depower_azimuth_deg"])
         theta_ff = self._feedforward(m, v_f)
         m[M_V_MEAN] += (v_a - m[M_V_MEAN]) * dt / c["depower_time_s"]
-        integral = m[M_INT_DEPOWER] + math.log(m[M_V_MEAN] / self.depower_speed_m_s) * dt / c["depower_time_s"]
+        m[M_T_MEAN] += (tension_ratio - m[M_T_MEAN]) * dt / c["depower_time_s"]
+        error = max(math.log(m[M_V_MEAN] / self.depower_speed_m_s),
+                    0.5 * math.log(max(m[M_T_MEAN], 1e-6) / c["depower_tension_fraction"]))
+        integral = m[M_INT_DEPOWER] + error * dt / c["depower_time_s"]
         m[M_INT_DEPOWER] = min(max(integral, -theta_ff), theta_max - theta_ff)
         m[M_DEPOWER] = theta_ff + m[M_INT_DEPOWER]
 

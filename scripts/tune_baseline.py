@@ -7,14 +7,19 @@ The method, which the written config records with its figures:
 1. Identify the turn-rate law ``chi_dot = -c1 v_a (delta - c0)``: constant-rudder circles at three
    flow speeds and six rudder angles in deep water, the steady course rate and apparent speed
    averaged after the transient, ``c1`` and ``c0`` by least squares.
-2. Choose the look-ahead distance, the course PID's gains and the turn-rate authority (the
+2. Identify the depowering's feedforward ratio ``depower_speed_ratio``: the kite's mean apparent
+   speed over the flow on the reference eight above rated, flown with the depowering off in the
+   two fastest tuning scenarios (after the first 60 s).
+3. Choose the look-ahead distance, the course PID's gains, the turn-rate authority (the
    fraction of the rudder's turn rate the course loop may ask for, which bounds the yaw rate
-   ``r b / 2V`` to about ``authority c1 delta_max b / 2``) by a grid search on tuning scenarios
-   (flows, depths, directions and seeds of their own, none of the benchmark suites'): the
-   configuration with the highest mean power among those that never terminate, complete at
-   least 3 cycles, keep at least ``--clearance`` m inside the seabed and surface limits and spend
-   at most ``--outside`` of the time outside the hydrodynamic table (the model is not valid
-   there; a controller that earns its power there has found a flaw of the model).
+   ``r b / 2V`` to about ``authority c1 delta_max b / 2``) and the depowering's speed limit by a
+   grid search on tuning scenarios (flows, depths, directions and seeds of their own, none of
+   the benchmark suites'): the configuration with the highest mean power among those that never
+   terminate, complete at least 3 cycles, keep at least ``--clearance`` m inside the seabed and
+   surface limits, keep the peak tension below ``--tension`` (0.9) of the breaking load (the env's
+   over-tension zone starts at 0.8) and spend at most ``--outside`` of the time outside the
+   hydrodynamic table (the model is not valid there; a controller that earns its power there has
+   found a flaw of the model).
 """
 
 from __future__ import annotations
@@ -65,6 +70,7 @@ GRID = {                # the look-ahead guidance along the env's reference figu
     "ki": (0.0, 0.1),
     "kd": (0.2, 0.6),
     "authority": (0.6, 0.8, 0.95),
+    "depower_speed_factor": (1.15, 1.3),
 }
 
 
@@ -92,9 +98,25 @@ def identify_turn_law(design, flows=(1.2, 1.8, 2.4), rudders_deg=(-15, -10, -5, 
     return float(c1), float(c1c0 / c1), r2
 
 
-def score(design, config, clearance_m, max_outside):
+def identify_speed_ratio(design, config, settle_s=60.0):
+    """Mean apparent speed over flow speed on the reference eight, depowering off, in the two
+    fastest tuning scenarios (the feedforward of the depowering, ``depower_speed_ratio``), after
+    ``settle_s`` or over the second half of a flight that ended before (undepowered, a fast kite
+    may break its tether)."""
+    agent = FigureEightController(design, {**config, "depower_speed_factor": 0.0})
+    ratios = []
+    for sc in sorted(tuning_scenarios(design), key=lambda sc: sc["flow"]["speed"])[-2:]:
+        r = run_episode(agent, sc, keep_trajectory=True)
+        tr = r["trajectory"]
+        keep = tr["t_s"] > min(settle_s, 0.5 * tr["t_s"][-1])
+        ratios.append(float(np.mean(tr["plant"].loads["speed"][keep] / tr["flow_speed_m_s"][keep])))
+    return float(np.mean(ratios))
+
+
+def score(design, config, clearance_m, max_outside, max_tension):
     """Mean power over the tuning scenarios, or -inf if any terminates, comes too close to a
-    limit or spends more than ``max_outside`` of its time outside the hydrodynamic table."""
+    limit, pulls more than ``max_tension`` of the breaking load or spends more than
+    ``max_outside`` of its time outside the hydrodynamic table."""
     surface, seabed, _ = depth_limits(design, env_default_config()["limits"])
     agent = FigureEightController(design, config)
     powers = []
@@ -102,7 +124,8 @@ def score(design, config, clearance_m, max_outside):
         r = run_episode(agent, sc)
         too_close = (r["min_depth_m"] < surface + clearance_m
                      or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m)
-        if r["terminated"] or too_close or r["cycles"] < 3 or r["envelope_exceeded_fraction"] > max_outside:
+        if (r["terminated"] or too_close or r["cycles"] < 3 or r["envelope_exceeded_fraction"] > max_outside
+                or r["peak_tension_n"] > max_tension * r["breaking_load_n"]):
             return -math.inf, r
         powers.append(r["mean_power_w"])
     return float(np.mean(powers)), None
@@ -113,6 +136,7 @@ def main(argv=None) -> int:
     ap.add_argument("design")
     ap.add_argument("--clearance", type=float, default=2.0, help="m kept inside the depth limits")
     ap.add_argument("--outside", type=float, default=0.1, help="largest fraction of time outside the table")
+    ap.add_argument("--tension", type=float, default=0.9, help="largest peak tension, a fraction of the breaking load")
     ap.add_argument("--quick", action="store_true", help="a coarser grid (for trying the script)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -121,13 +145,16 @@ def main(argv=None) -> int:
     with tqdm(total=18, desc="identifying the turn-rate law", unit="circle") as bar:
         c1, c0, r2 = identify_turn_law(design, progress=lambda: bar.update(1))
     print(f"turn-rate law: c1 = {c1:.4f} rad/m, c0 = {math.degrees(c0):.3f} deg, R^2 = {r2:.4f}")
+    ratio = identify_speed_ratio(design, {"c1": c1, "c0": c0})
+    print(f"speed ratio on the reference eight above rated: {ratio:.2f}")
     grid = {k: v[::2] for k, v in GRID.items()} if args.quick else GRID
     keys = list(grid)
     best, best_cfg = -math.inf, None
     combos = list(itertools.product(*grid.values()))
     for values in tqdm(combos, desc="grid search", unit="config"):
-        cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "guidance": "lookahead"}
-        s, _ = score(design, cfg, args.clearance, args.outside)
+        cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "depower_speed_ratio": ratio,
+               "guidance": "lookahead"}
+        s, _ = score(design, cfg, args.clearance, args.outside, args.tension)
         if s > best:
             best, best_cfg = s, cfg
     if best_cfg is None:
@@ -136,13 +163,14 @@ def main(argv=None) -> int:
     minutes = (time.perf_counter() - t0) / 60.0
     defaults = default_config()
     tuning = (f"scripts/tune_baseline.py {args.design}{' --quick' if args.quick else ''}: turn-rate law from 18 "
-              f"constant-rudder circles (R^2 {r2:.3f}); grid of {len(combos)} over {', '.join(keys)} on "
-              f"{len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, {args.clearance:g} m inside "
-              f"the limits, <= {args.outside:.0%} outside the table), best mean power {best / 1e3:.0f} kW; "
+              f"constant-rudder circles (R^2 {r2:.3f}); speed ratio above rated {ratio:.2f}; grid of {len(combos)} "
+              f"over {', '.join(keys)} on {len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, "
+              f"{args.clearance:g} m inside the limits, peak tension <= {args.tension:g} of the breaking load, "
+              f"<= {args.outside:.0%} outside the table), best mean power {best / 1e3:.0f} kW; "
               f"{minutes:.1f} min")
     lines = [f"# Baseline figure-eight controller of {design.name}, written by scripts/tune_baseline.py.",
              f"# {tuning}", 'mode = "figure_eight"', 'guidance = "lookahead"']
-    for k in ("c1", "c0", *keys):
+    for k in ("c1", "c0", "depower_speed_ratio", *keys):
         lines.append(f"{k} = {best_cfg[k]:.6g}")
     lines.append(f"window = {defaults['window']:.6g}")
     lines.append(f'tuning = "{tuning}"')

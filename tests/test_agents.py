@@ -286,3 +286,60 @@ def test_benchmark_writes_into_out_and_compare_beside_it(tmp_path):
     assert benchmark.main(["--compare", "baseline", "constant", "--suite", str(suite), "--out",
                            str(tmp_path / "two")]) == 0
     assert {p.name for p in (tmp_path / "two").iterdir()} == {"baseline_tiny", "constant_tiny", "comparison.md"}
+
+
+def test_rated_speed_is_where_the_turbine_makes_its_rated_power():
+    from agents.baseline import rated_speed_m_s
+
+    for name in ("deep_green", "ncsu_fullscale"):
+        d = load_design(name)
+        t = d.turbine
+        v = rated_speed_m_s(d)
+        disc_m2 = t.count * math.pi * t.diameter_m**2 / 4
+        electric = t.generator_efficiency * t.power_coefficient * 0.5 * 1025.0 * disc_m2 * v**3
+        assert electric == pytest.approx(t.rated_power_w, rel=1e-9)
+    assert rated_speed_m_s(load_design("flying_square")) == 0.0
+
+
+def _fly_baseline(speed, config=None, seconds=300.0):
+    """The baseline's flight in a uniform flow: its memory and the env's info at every step."""
+    from kite_env.env import TidalKiteEnv
+
+    env = TidalKiteEnv(design="deep_green", episode_length_s=seconds)
+    obs, info = env.reset(seed=5, options={"flow": {"speed": speed, "direction_deg": 120.0, "turbulence_intensity": 0.0,
+                                                    "shear_exponent": 0.0, "water_depth_m": 105.0},
+                                           "start_depth_m": 50.0})
+    ctl = FigureEightController("deep_green", config)
+    st, memory, infos = None, [], []
+    for k in range(int(round(seconds / 0.1))):
+        action, st = ctl.predict(obs, st, episode_start=np.array([k == 0]))
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not terminated, info["termination_reason"]
+        memory.append(st[0].copy())
+        infos.append(info)
+    return ctl, env.batch.paths[0], np.array(memory), infos
+
+
+def test_baseline_depowers_above_rated_and_flies_the_reference_eight_below():
+    """Below rated the depowering angle stays 0 and the kite flies the env's own reference eight;
+    at 2.5 m/s the loop moves the eight off the window's centre, which holds the settled mean
+    apparent speed at its target (1.25 x the turbine's rated speed) or the mean tension at its
+    (0.4 of the breaking load), whichever binds, below the speed and the peak tension of the same
+    kite with the depowering off."""
+    from agents.baseline import M_DEPOWER, M_T_MEAN, M_V_MEAN
+
+    ctl, path, mem, _ = _fly_baseline(1.2)
+    assert np.all(mem[:, M_DEPOWER] == 0.0)
+    assert ctl.depowered_path(mem[-1]) == pytest.approx(path.params, abs=1e-12)
+    ctl, _, mem, infos = _fly_baseline(2.5)
+    off, _, _, off_infos = _fly_baseline(2.5, {"depower_speed_factor": 0.0})
+    settled = slice(1000, None)
+    assert mem[settled, M_DEPOWER].min() > math.radians(5.0)
+    speed = np.mean([i["speed_m_s"] for i in infos[1000:]])
+    speed_off = np.mean([i["speed_m_s"] for i in off_infos[1000:]])
+    assert speed < 0.9 * speed_off
+    binding = np.maximum(mem[settled, M_V_MEAN] / ctl.depower_speed_m_s,
+                         np.sqrt(mem[settled, M_T_MEAN] / ctl.config["depower_tension_fraction"]))
+    assert binding.mean() == pytest.approx(1.0, abs=0.1)
+    assert max(i["tension_n"] for i in infos) < 0.85 * max(i["tension_n"] for i in off_infos)
+    assert off.depower_speed_m_s == 0.0
