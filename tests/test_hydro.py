@@ -381,3 +381,16 @@ def test_beyond_the_table_the_kite_is_a_flat_plate(name, designs):
             np.testing.assert_array_equal(got[[2, 3, 5]], inside[[2, 3, 5]])
     broadside = at(math.pi / 2)
     assert broadside[1] == pytest.approx(0.0, abs=1e-12) and broadside[0] == pytest.approx(1.2)
+
+
+def test_full_rudder_is_inside_the_table_and_beyond_it_is_outside(designs):
+    """The table's last rudder level is the design's full deflection, stored to nine digits: the
+    kite at full rudder is inside the table; a millionth of a radian further is outside."""
+    for name in ("deep_green", "ncsu_fullscale"):
+        d = designs[name]
+        s = d.hydro
+        full = d.rudder.max_deflection_rad
+        assert abs(s.envelope[4, 1] - full) > 0.0                 # the stored level is rounded
+        rudder = np.array([full, -full, full + 1e-6])
+        _, clamped = s.coefficients(0.1, 0.0, float(np.mean(s.envelope[2])), 0.0, rudder, return_clamped=True)
+        assert clamped.tolist() == [False, False, True]
