@@ -244,6 +244,19 @@ def test_every_saved_model_has_the_statistics_of_its_moment(tmp_path):
         evaluate.main([str(checkpoints[0]), "--out", str(tmp_path / "eval")])
 
 
+def test_the_recorded_command_repeats_the_run_in_a_shell(tmp_path):
+    """policy.json's command is a shell command line: the hyperparameters' braces, commas and
+    quotes survive the shell's word splitting, so pasting it repeats the run's arguments."""
+    import shlex
+
+    run = tiny_run(tmp_path, "run", "env_kwargs={observation={path=true},control_period_s=0.2}", "--no-warm-start",
+                   steps=256)
+    words = shlex.split(json.loads((run / "policy.json").read_text())["command"])
+    assert words[:2] == ["kite-env", "train"]
+    assert "eval={suite='quick',freq_steps=256}" in words
+    assert "env_kwargs={observation={path=true},control_period_s=0.2}" in words
+
+
 def test_make_agent_loads_a_saved_policy_by_its_path(tmp_path):
     from agents import make_agent
     from agents.sb3 import SB3Policy

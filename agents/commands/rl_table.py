@@ -34,6 +34,7 @@ import csv
 import json
 import os
 import queue
+import shlex
 import subprocess
 import sys
 import threading
@@ -270,8 +271,9 @@ def collect(cfg: dict, out: Path) -> dict:
 
 
 def repeat_command(meta: dict) -> str:
-    """The run again step for step: its command with the steps it reached and no budget."""
-    words = meta["command"].split()
+    """The run again step for step: its command with the steps it reached and no budget (a shell
+    command line: the hyperparameters' braces and quotes are quoted)."""
+    words = shlex.split(meta["command"])
     out, skip = [], False
     for w in words:
         if skip:
@@ -281,7 +283,7 @@ def repeat_command(meta: dict) -> str:
             skip = True
             continue
         out.append(w)
-    return " ".join(out + ["--total-timesteps", str(meta["timesteps"])])
+    return shlex.join(out + ["--total-timesteps", str(meta["timesteps"])])
 
 
 def mean_std(values, fmt: str) -> str:

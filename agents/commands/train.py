@@ -51,6 +51,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 import tomllib
@@ -213,7 +214,7 @@ def main(argv=None) -> int:
             "design_env_kwargs": design_kwargs, "design_factors": group_factors,
             "time_budget_min": args.time_budget_min, "budget_clock": args.budget_clock, "cpu": args.cpu,
             "load_average_start": load_start,
-            "command": " ".join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
+            "command": shlex.join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
     (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
 
     bc = cfg.get("behaviour_cloning")
