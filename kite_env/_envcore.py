@@ -12,7 +12,7 @@ from numba import njit, prange
 
 from kite_env import _core
 from kite_env._core import A_ALPHA, A_BETA, A_CLAMPED, A_POWER, A_SPEED, A_TENSION, FASTMATH, P_ACT_MAX, P_ACT_RATE
-from kite_env.flow import F_DEPTH, empty_site_arrays, mean_flow_t
+from kite_env.flow import F_DEPTH, mean_flow_t
 from kite_env.frames import rotation_t, sphere_coordinates_t, sphere_rates_t
 from kite_env.path import closest_point_t, great_circle_t, lemniscate_t
 
@@ -78,8 +78,6 @@ END_REASONS = ("", "seabed", "surface", "tether_break", "non_finite", "stall", "
 TRUNCATION_REASON = "time_limit"
 
 MIN_REFERENCE_SPEED = 0.1      # m/s: flow speed floor of the speed ratios (slack water)
-# the env's flows are parametric (site tables are for KitePlant and simulate): constant placeholders
-_SV, _ST, _SH = empty_site_arrays()
 PATH_WINDOW = 0.8              # rad of path parameter searched around the last closest point
 
 # scratch after the plant's work area: the previous state (13)
@@ -171,9 +169,8 @@ def observe(ks, aux, prm, row, sv, st, sh, ep, obs, info, just_reset):
 
 
 @njit(**_JIT)
-def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
+def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, ep, work, aux, obs, info):
     """One control period of one kite. Returns ``(reward, end_code, truncated)``."""
-    sv, st, sh = _SV, _ST, _SH
     n = work.shape[0]
     x_prev = work[n - SCRATCH:n - SCRATCH + 13]
     k1 = work[0:13]              # rhs at the current state: the loads' evaluation, reused as RK4's first stage
@@ -245,40 +242,39 @@ def env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, wo
 
 
 @njit(**_JIT)
-def env_step_single(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
+def env_step_single(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, ep, work, aux, obs, info):
     """The single env's entry point: one kite, few arguments (each costs at the call)."""
-    return env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info)
+    return env_step_one(action, ks, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, ep, work, aux, obs, info)
 
 
 @njit(**_JIT)
-def _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
-               rewards, ends, truncs):
+def _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, ep, work, aux, obs,
+               info, rewards, ends, truncs):
     """Kite ``i`` of a batch: :func:`env_step_one` with its results written to the batch arrays."""
     rewards[i], ends[i], truncs[i] = env_step_one(actions[i], kites[i], prm, hcoef, hshape, henv, hspan, rows[i],
-                                                  modes[i], ep, work[i], aux[i], obs[i], info[i])
+                                                  modes[i], sv, st, sh, ep, work[i], aux[i], obs[i], info[i])
 
 
 @njit(**_JIT)
-def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
-                    rewards, ends, truncs):
+def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, ep, work, aux, obs,
+                    info, rewards, ends, truncs):
     for i in range(kites.shape[0]):
-        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
-                   rewards, ends, truncs)
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, ep, work, aux, obs,
+                   info, rewards, ends, truncs)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
-def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
-                      rewards, ends, truncs):
+def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, ep, work, aux, obs,
+                      info, rewards, ends, truncs):
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
     for i in prange(kites.shape[0]):
-        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
-                   rewards, ends, truncs)
+        _step_kite(i, actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, ep, work, aux, obs,
+                   info, rewards, ends, truncs)
 
 
 @njit(**_JIT)
-def env_observe_one(ks, prm, hcoef, hshape, henv, hspan, row, modes, ep, work, aux, obs, info):
+def env_observe_one(ks, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, ep, work, aux, obs, info):
     """Loads, observation and info of a kite just reset."""
-    sv, st, sh = _SV, _ST, _SH
     x = ks[KS_X:KS_X + 13]
     _core.rhs(ks[KS_T], x, ks[KS_DELTA], prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work[0:13],
               aux, True, work[_core.W_RK4:])

@@ -17,7 +17,7 @@ import numpy as np
 from kite_env import _core, _envcore
 from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design import KiteDesign, load_design
-from kite_env.flow import FLOW_ROW_SIZE, TidalFlow, mean_flow_t
+from kite_env.flow import F_SITE, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.trim import glide_figures, loyd_power_w
@@ -40,6 +40,10 @@ def default_config() -> dict[str, Any]:
             "turbulence_time_s": [5.0, 20.0],   # s, integral time scale
             "shear_exponent": [0.0, 0.143],     # power-law exponent (1/7 at most)
             "water_depth_m": None,         # m; None: [0.8, 1.05] x the tether sphere radius
+            "site": None,                  # a site (name in configs/sites/, path of its TOML, or a Site):
+                                           # its record replaces speed, direction, shear and water depth
+            "site_time_s": None,           # s, the record's time at the episode's start; None: the
+                                           # record's first time to its last minus the episode length
         },
         "start_depth_m": None,             # m below the surface; None: start height [0.35, 0.55] x radius
         "limits": {
@@ -160,6 +164,7 @@ class KiteBatch:
         if self.n < 1:
             raise ValueError(f"num_envs: must be at least 1, got {n}")
         self.config = cfg
+        self._site_files: dict = {}                        # sites read from files, by the name given
         self.set_design(cfg["design"], cfg["design_overrides"])
 
     # --- configuration --------------------------------------------------------------------------
@@ -241,6 +246,13 @@ class KiteBatch:
         self.truncs = np.zeros(n, dtype=np.bool_)
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
+        self.sites: list = []                              # the sites flown, by their index in site_arrays
+        self.site_arrays = empty_site_arrays()             # their records stacked for the kernels
+        self._site = self.resolve_site(f["site"], "flow.site")
+        self._site_time_range = None if f["site_time_s"] is None else \
+            _check_range("flow.site_time_s", f["site_time_s"], 0.0, 1e9)
+        if self._site is not None:
+            self.site_time_range(self._site)              # checked against the record now
 
     @property
     def radius_m(self) -> float:
@@ -249,6 +261,44 @@ class KiteBatch:
     def reference_path(self, water_depth_m: float) -> FigureEight:
         """The reference figure eight of a kite in water of this depth."""
         return reference_path(self.design, water_depth_m, self.config["limits"], self.config["path"])
+
+    # --- sites ----------------------------------------------------------------------------------
+    def resolve_site(self, spec, field: str):
+        """A :class:`kite_env.site.Site` from a name, a path or a Site (None: no site); sites read
+        once per batch."""
+        from kite_env.site import Site, load_site
+
+        if spec is None or isinstance(spec, Site):
+            return spec
+        if not isinstance(spec, str):
+            raise ValueError(f"{field}: expected a site name, the path of its TOML file or a Site, got {spec!r}")
+        if spec not in self._site_files:
+            self._site_files[spec] = load_site(spec)
+        return self._site_files[spec]
+
+    def site_time_range(self, site) -> tuple[float, float]:
+        """The record times an episode may start at: the configured range, within the record."""
+        first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+        if self._site_time_range is None:
+            return first, max(first, last - self.episode_length_s)
+        lo, hi = self._site_time_range
+        for end, value in (("low", lo), ("high", hi)):
+            if not first <= value <= last:
+                raise ValueError(f"flow.site_time_s: {end} {value} is outside site {site.name!r}'s record; "
+                                 f"allowed range [{first}, {last}]")
+        return lo, hi
+
+    def site_index(self, site) -> int:
+        """The index of ``site`` in :attr:`site_arrays`, stacking its record there if it is new."""
+        for k, known in enumerate(self.sites):
+            if known is site:
+                return k
+        self.sites.append(site)
+        nt = max(s.table.time_s.size for s in self.sites)
+        nh = max(s.table.height_m.size for s in self.sites)
+        stacked = [s.table.kernel_arrays(nt, nh) for s in self.sites]
+        self.site_arrays = tuple(np.concatenate(parts) for parts in zip(*stacked, strict=True))
+        return len(self.sites) - 1
 
     # --- scenarios ------------------------------------------------------------------------------
     def draw_scenario(self, rng: np.random.Generator, options: dict | None = None) -> dict[str, Any]:
@@ -259,8 +309,10 @@ class KiteBatch:
         that are never drawn (``amplitude``, ``period_s``, ``phase_deg``, ``ebb_direction_deg``,
         ``shear_reference_height_m``, ``seed`` of the turbulence); the rest is drawn.
         ``options["start_depth_m"]`` (or ``"depth"``) fixes the start depth, m below the surface.
+        ``options["flow"]["site"]`` (a site's name, path or Site; None: none) and ``"site_time_s"``
+        replace the constructor's site and fix the record's time at the start.
         Every draw is made whatever the options, in a fixed order, so a generator's stream does not
-        depend on which parts a caller fixed.
+        depend on which parts a caller fixed; with a site, one more draw follows, the record's time.
         """
         options = dict(options or {})
         unknown = set(options) - set(RESET_OPTIONS)
@@ -271,7 +323,25 @@ class KiteBatch:
         height_fraction = float(rng.uniform(0.35, 0.55))
         depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
         drawn["seed"] = int(rng.integers(0, 2**31 - 1))
-        flow = TidalFlow.from_config({**drawn, **_fixed_flow(options.get("flow") or {})})
+        given = options.get("flow") or {}
+        if not isinstance(given, dict):
+            raise ValueError(f"reset options flow: expected a mapping, got {given!r}")
+        given = dict(given)
+        site = self.resolve_site(given.pop("site"), "reset options flow.site") if "site" in given else self._site
+        site_time = given.pop("site_time_s", None)
+        fixed = _fixed_flow(given)
+        if site is not None:
+            lo, hi = self.site_time_range(site)
+            drawn_time = float(rng.uniform(lo, hi))
+            first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+            start = drawn_time if site_time is None else \
+                check_number("reset options flow.site_time_s", site_time, first, last)
+            if "water_depth_m" in fixed:
+                raise ValueError("reset options flow.water_depth_m: a site sets the water depth; give one of them")
+            fixed.update(site=site.table, site_start_s=start, water_depth_m=site.water_depth_m)
+        elif site_time is not None:
+            raise ValueError("reset options flow.site_time_s: a record time needs a site (flow.site)")
+        flow = TidalFlow.from_config({**drawn, **fixed})
         water = flow.water_depth_m
         depth = _one_of(options, "start_depth_m", "depth", "reset options")
         if depth is not None:
@@ -280,7 +350,7 @@ class KiteBatch:
             depth = depth_draw
         else:
             depth = water - height_fraction * self.radius_m
-        return {"flow": flow, "depth": depth}
+        return {"flow": flow, "depth": depth, "site": site}
 
     def power_reference_w(self, path: FigureEight, row: np.ndarray, site: tuple) -> float:
         """The power that earns ``reward.power`` per step: the rated power, or (``reward.scale``
@@ -297,8 +367,10 @@ class KiteBatch:
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        row, modes, *site = flow.arrays()
-        self.rows[i] = row
+        _, modes, *_ = flow.arrays()
+        self.rows[i] = flow.arrays()[0]
+        self.rows[i, F_SITE] = -1.0 if sc["site"] is None else self.site_index(sc["site"])
+        row = self.rows[i]
         self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
@@ -309,13 +381,13 @@ class KiteBatch:
         self.truncs[i] = False
         self.rewards[i] = 0.0
         ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
-        ks[_envcore.KS_POWER_REF] = self.power_reference_w(path, row, site)
+        ks[_envcore.KS_POWER_REF] = self.power_reference_w(path, row, self.site_arrays)
         self.flows[i] = flow
         self.paths[i] = path
         self.info_buf[i] = 0.0
         self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
         _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
-                                 self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     def set_state(self, i: int, x) -> None:
         """Put kite ``i`` (after its reset) in the plant state ``x`` (body velocity, NED position, body
@@ -329,18 +401,18 @@ class KiteBatch:
         self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
         self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
         _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
-                                 self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
         kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
-        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, self.ep, self.work, self.aux,
-               self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, *self.site_arrays, self.ep,
+               self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env._envcore.env_step_single` for kite 0, after the action."""
-        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], self.ep, self.work[0],
-                self.aux[0], self.obs[0], self.info_buf[0])
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], *self.site_arrays, self.ep,
+                self.work[0], self.aux[0], self.obs[0], self.info_buf[0])
 
     # --- information ----------------------------------------------------------------------------
     def info(self, i: int) -> dict[str, Any]:
@@ -381,10 +453,8 @@ def _fixed_flow(given: dict) -> dict[str, Any]:
     """TidalFlow keywords of a reset's ``options["flow"]`` (see :meth:`KiteBatch.draw_scenario`)."""
     if not isinstance(given, dict):
         raise ValueError(f"reset options flow: expected a mapping, got {given!r}")
-    if "site" in given:
-        raise ValueError("reset options flow: 'site' tables are supported by KitePlant and simulate, not the env")
     aliases = {flow_key: key for key, (flow_key, _, _) in FLOW_RANGES.items() if flow_key != key}
-    allowed = sorted(FLOW_RANGES) + sorted(aliases) + list(FLOW_FIXED)
+    allowed = sorted(FLOW_RANGES) + sorted(aliases) + list(FLOW_FIXED) + ["site", "site_time_s"]
     out = {}
     for key, value in given.items():
         name = aliases.get(key, key)

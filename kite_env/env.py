@@ -132,12 +132,18 @@ class TidalKiteEnv(gym.Env):
     right seen from the swivel, pitch 3 deg, body z down the tether, speed 3 times the flow,
     tether just taut. At each reset the flow (speed, direction, turbulence intensity and time
     scale, shear, water depth) and the start depth are drawn from `np_random` over the configured
-    ranges. `reset(options=...)` fixes parts of the scenario, the rest still drawn:
+    ranges. With a site (`flow.site`, a measured or made-up record of speed and direction over
+    time and height), its record replaces the drawn speed, direction, shear and water depth from
+    a record time drawn over `flow.site_time_s` (by default the record's start to its end minus
+    the episode), the turbulence is drawn as without one, and the episode flies the record on.
+    `reset(options=...)` fixes parts of the scenario, the rest still drawn:
 
     * `"flow"`: any of the drawn quantities by the constructor's names (`speed_m_s` or TidalFlow's
       `speed`, `direction_deg`, `turbulence_intensity`, `turbulence_time_s`, `shear_exponent`,
       `water_depth_m`), and TidalFlow's keywords the env does not draw (`amplitude`, `period_s`,
-      `phase_deg`, `ebb_direction_deg`, `shear_reference_height_m`, `seed` of the turbulence);
+      `phase_deg`, `ebb_direction_deg`, `shear_reference_height_m`, `seed` of the turbulence),
+      and `site` (a site's name in `configs/sites/`, its TOML's path or a `kite_env.site.Site`;
+      `None` for none) and `site_time_s` (the record's time at the start, s);
     * `"start_depth_m"` (or `"depth"`): the start depth, m below the surface;
     * `"design"`: a design name, path or `KiteDesign`, which persists for later resets (the
       config's `design_overrides` apply to it; `env.config["design"]` reports it).

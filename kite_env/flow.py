@@ -54,21 +54,34 @@ F_SITE = 12
 F_TIDE_UP, F_TIDE_DOWN, F_TIDE_POS, F_TIDE_PERIOD, F_TIDE_AT_0 = 13, 14, 15, 16, 17
 F_TIDE_COS0 = 18      # cos(phase)
 F_AMP2, F_OMEGA2, F_PHASE2 = 19, 20, 21      # the second tidal constituent (S2: spring-neap)
-FLOW_ROW_SIZE = 22
+F_SITE_T0 = 22        # a site table's record time at t = 0, s
+FLOW_ROW_SIZE = 23
 
 TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
 
 
 @njit(**_JIT)
+def _segment(site_t, k, t):
+    """Index ``i`` of the record segment ``[site_t[k, i], site_t[k, i + 1])`` holding ``t``, clamped
+    to the first and last segments (bisection: records are days long)."""
+    lo, hi = 0, site_t.shape[1] - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if site_t[k, mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(**_JIT)
 def _site_mean(site_v, site_t, site_h, k, t, h):
-    """Bilinear north/east velocity of site table ``k`` and its t and h derivatives."""
+    """Bilinear north/east velocity of site table ``k`` at record time ``t`` and its t and h
+    derivatives."""
     nt = site_t.shape[1]
     nh = site_h.shape[1]
-    # time index (clamped)
-    i = 0
-    while i < nt - 2 and site_t[k, i + 1] <= t:
-        i += 1
+    i = _segment(site_t, k, t)
     j = 0
     while j < nh - 2 and site_h[k, j + 1] <= h:
         j += 1
@@ -117,7 +130,7 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     site = int(row[F_SITE])
     ec_t = es_t = ec_h = es_h = 0.0
     if site >= 0:
-        vn, ve, vn_t, ve_t, vn_h, ve_h = _site_mean(site_v, site_t, site_h, site, t, h)
+        vn, ve, vn_t, ve_t, vn_h, ve_h = _site_mean(site_v, site_t, site_h, site, t + row[F_SITE_T0], h)
         speed = math.sqrt(vn * vn + ve * ve)
         if speed > 1e-9:
             ec, es = vn / speed, ve / speed
@@ -149,11 +162,32 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
 
 
 @njit(**_JIT)
-def _site_advection(site_v, site_t, site_h, k, t, h):
-    """Displacement (north, east) of the water at height ``h`` since the first time of site table
-    ``k``: the exact integral of its bilinear velocity (held constant outside the table's times),
-    and the displacement's derivative in height."""
+def _site_displacement(site_v, site_t, k, i_col, t):
+    """Displacement (north, east) of the water at record height column ``i_col`` of site table ``k``
+    from its first time to record time ``t``: the running integral at the segment's start (the
+    grid's channels 2, 3) plus the exact integral of the linear velocity within it (the velocity is
+    held before the first and after the last time)."""
     nt = site_t.shape[1]
+    if t <= site_t[k, 0]:
+        i = 0
+    elif t >= site_t[k, nt - 1]:
+        i = nt - 1
+    else:
+        i = _segment(site_t, k, t)
+    tau = t - site_t[k, i]
+    xn = site_v[k, i, i_col, 2] + tau * site_v[k, i, i_col, 0]
+    xe = site_v[k, i, i_col, 3] + tau * site_v[k, i, i_col, 1]
+    if 0.0 < tau and i < nt - 1:
+        g = 0.5 * tau * tau / (site_t[k, i + 1] - site_t[k, i])
+        xn += g * (site_v[k, i + 1, i_col, 0] - site_v[k, i, i_col, 0])
+        xe += g * (site_v[k, i + 1, i_col, 1] - site_v[k, i, i_col, 1])
+    return xn, xe
+
+
+@njit(**_JIT)
+def _site_advection(site_v, site_t, site_h, k, t0, t, h):
+    """Displacement (north, east) of the water at height ``h`` from record time ``t0`` to ``t0 + t``
+    in site table ``k`` (the exact integral of its bilinear velocity), and its derivative in height."""
     nh = site_h.shape[1]
     j = 0
     while j < nh - 2 and site_h[k, j + 1] <= h:
@@ -161,28 +195,11 @@ def _site_advection(site_v, site_t, site_h, k, t, h):
     dh = site_h[k, j + 1] - site_h[k, j]
     fh = min(max((h - site_h[k, j]) / dh, 0.0), 1.0)
     in_h = 1.0 if site_h[k, 0] < h < site_h[k, nh - 1] else 0.0
-    n0 = e0 = n1 = e1 = 0.0                  # displacement at heights j and j + 1
-    i = 0
-    if t > site_t[k, 0]:
-        while i < nt - 1 and site_t[k, i + 1] <= t:
-            d = 0.5 * (site_t[k, i + 1] - site_t[k, i])
-            n0 += d * (site_v[k, i, j, 0] + site_v[k, i + 1, j, 0])
-            e0 += d * (site_v[k, i, j, 1] + site_v[k, i + 1, j, 1])
-            n1 += d * (site_v[k, i, j + 1, 0] + site_v[k, i + 1, j + 1, 0])
-            e1 += d * (site_v[k, i, j + 1, 1] + site_v[k, i + 1, j + 1, 1])
-            i += 1
-    tau = t - site_t[k, i]
-    if 0.0 < tau and i < nt - 1:              # inside segment i: linear velocity, quadratic displacement
-        g = 0.5 * tau * tau / (site_t[k, i + 1] - site_t[k, i])
-        n0 += tau * site_v[k, i, j, 0] + g * (site_v[k, i + 1, j, 0] - site_v[k, i, j, 0])
-        e0 += tau * site_v[k, i, j, 1] + g * (site_v[k, i + 1, j, 1] - site_v[k, i, j, 1])
-        n1 += tau * site_v[k, i, j + 1, 0] + g * (site_v[k, i + 1, j + 1, 0] - site_v[k, i, j + 1, 0])
-        e1 += tau * site_v[k, i, j + 1, 1] + g * (site_v[k, i + 1, j + 1, 1] - site_v[k, i, j + 1, 1])
-    else:                                     # before the first or after the last time: held velocity
-        n0 += tau * site_v[k, i, j, 0]
-        e0 += tau * site_v[k, i, j, 1]
-        n1 += tau * site_v[k, i, j + 1, 0]
-        e1 += tau * site_v[k, i, j + 1, 1]
+    a0n, a0e = _site_displacement(site_v, site_t, k, j, t0 + t)
+    b0n, b0e = _site_displacement(site_v, site_t, k, j, t0)
+    a1n, a1e = _site_displacement(site_v, site_t, k, j + 1, t0 + t)
+    b1n, b1e = _site_displacement(site_v, site_t, k, j + 1, t0)
+    n0, e0, n1, e1 = a0n - b0n, a0e - b0e, a1n - b1n, a1e - b1e
     return ((1.0 - fh) * n0 + fh * n1, (1.0 - fh) * e0 + fh * e1,
             in_h * (n1 - n0) / dh, in_h * (e1 - e0) / dh)
 
@@ -229,7 +246,7 @@ def tide_advection_t(t, row):
 def _advection(t, h, shear, dshear, row, site_v, site_t, site_h):
     """:func:`advection_t` at the held height ``h`` with the shear factor and its derivative."""
     if int(row[F_SITE]) >= 0:
-        return _site_advection(site_v, site_t, site_h, int(row[F_SITE]), t, h)
+        return _site_advection(site_v, site_t, site_h, int(row[F_SITE]), row[F_SITE_T0], t, h)
     flood, ebb = tide_advection_t(t, row)
     xn = flood * row[F_FLOOD_C] + ebb * row[F_EBB_C]
     xe = flood * row[F_FLOOD_S] + ebb * row[F_EBB_S]
@@ -321,6 +338,27 @@ class SiteTable:
         rad = np.radians(self.direction_deg)
         return np.stack([self.speed_m_s * np.cos(rad), self.speed_m_s * np.sin(rad)], -1)
 
+    def kernel_arrays(self, nt: int | None = None, nh: int | None = None):
+        """``(site_v, site_t, site_h)`` of this table for the compiled flow, shapes ``(1, nt, nh, 4)``,
+        ``(1, nt)``, ``(1, nh)``: channels 0, 1 of ``site_v`` the north/east velocity, 2, 3 its running
+        integral from the first time (exact for the piecewise-linear record). ``nt``, ``nh`` larger
+        than the record pad it, for stacking the tables of several sites: the last time and height
+        repeat a second and a metre apart with the held velocity, as beyond the record."""
+        t = np.asarray(self.time_s, float)
+        h = np.asarray(self.height_m, float)
+        nt, nh = nt or t.size, nh or h.size
+        if nt < t.size or nh < h.size:
+            raise ValueError(f"site: a table of {t.size} x {h.size} cannot be padded to {nt} x {nh}")
+        vel = np.pad(self.velocity_grid(), ((0, 0), (0, nh - h.size), (0, 0)), mode="edge")
+        steps = 0.5 * np.diff(t)[:, None, None] * (vel[1:] + vel[:-1])
+        run = np.concatenate([np.zeros((1,) + vel.shape[1:]), np.cumsum(steps, axis=0)])
+        beyond = np.arange(1, nt - t.size + 1, dtype=float)[:, None, None]
+        vel = np.concatenate([vel, np.broadcast_to(vel[-1], (nt - t.size,) + vel.shape[1:])])
+        run = np.concatenate([run, run[-1] + beyond * vel[t.size - 1]])
+        t_pad = np.concatenate([t, t[-1] + beyond[:, 0, 0]])
+        h_pad = np.concatenate([h, h[-1] + np.arange(1, nh - h.size + 1, dtype=float)])
+        return np.concatenate([vel, run], axis=-1)[None], t_pad[None], h_pad[None]
+
 
 class TidalFlow:
     """Steady, tidal, sheared and turbulent flow; see the module docstring.
@@ -337,7 +375,8 @@ class TidalFlow:
     field's longitudinal integral length (default ``turbulence_time_s`` times the flow's RMS
     speed, at least ``MIN_LENGTH_M``); ``turbulence_time_s`` the integral time scale that sets that
     default; ``seed`` of the turbulence's modes; ``water_depth_m``; ``site`` a :class:`SiteTable`
-    replacing speed, direction and tide.
+    replacing speed, direction, tide and shear; ``site_start_s`` the record's time at t = 0 (s,
+    within the record's times; default its first time).
     """
 
     MIN_LENGTH_M = 0.1
@@ -348,7 +387,7 @@ class TidalFlow:
                  shear_exponent: float = 0.0, shear_reference_height_m: float | None = None,
                  turbulence_intensity: float = 0.0, turbulence_time_s: float = 10.0,
                  turbulence_length_m: float | None = None, seed: int | None = 0,
-                 water_depth_m: float = 100.0, site: SiteTable | None = None):
+                 water_depth_m: float = 100.0, site: SiteTable | None = None, site_start_s: float | None = None):
         self.speed = check_number("flow.speed", speed, -5.0, 5.0)
         self.direction_deg = check_number("flow.direction_deg", direction_deg, -360.0, 720.0)
         ebb = (self.direction_deg + 180.0) if ebb_direction_deg is None else ebb_direction_deg
@@ -372,11 +411,15 @@ class TidalFlow:
                              "turbulence (the frozen field's advection is in closed form only then)")
         self.seed = seed
         self.site = site
+        if site is None and site_start_s is not None:
+            raise ValueError("flow.site_start_s: a record time needs a site table (flow.site)")
         if site is not None:
-            grid = site.velocity_grid()
-            self._site = (grid[None], np.asarray(site.time_s, float)[None], np.asarray(site.height_m, float)[None])
+            t0 = float(site.time_s[0]) if site_start_s is None else site_start_s
+            self.site_start_s = check_number("flow.site_start_s", t0, float(site.time_s[0]), float(site.time_s[-1]))
+            self._site = site.kernel_arrays()
             rms_speed = float(np.sqrt(np.mean(np.asarray(site.speed_m_s, float) ** 2)))
         else:
+            self.site_start_s = 0.0
             self._site = empty_site_arrays()
             rms_speed = math.sqrt(self.speed**2 + 0.5 * self.amplitude**2 + 0.5 * self.s2_amplitude**2)
         if turbulence_length_m is None:
@@ -419,6 +462,7 @@ class TidalFlow:
         row[F_DEPTH] = self.water_depth_m
         row[F_TI] = self.turbulence_intensity
         row[F_SITE] = 0.0 if self.site is not None else -1.0
+        row[F_SITE_T0] = self.site_start_s
         if amp > abs(m):
             # zero crossings of m + A sin(th): up at asin(-m/A), down at pi minus it
             up = math.asin(-m / amp)
@@ -476,9 +520,9 @@ class TidalFlow:
                 f"s2_amplitude={self.s2_amplitude}, "
                 f"shear_exponent={self.shear_exponent}, turbulence_intensity={self.turbulence_intensity}, "
                 f"turbulence_length_m={self.turbulence_length_m:.3g}, water_depth_m={self.water_depth_m}, "
-                f"site={'yes' if self.site else None})")
+                f"site={f'yes, site_start_s={self.site_start_s}' if self.site else None})")
 
 
 def empty_site_arrays():
     """Placeholder site arrays for flows without a site table (the kernel never reads them)."""
-    return np.zeros((1, 2, 2, 2)), np.array([[0.0, 1.0]]), np.array([[0.0, 1.0]])
+    return np.zeros((1, 2, 2, 4)), np.array([[0.0, 1.0]]), np.array([[0.0, 1.0]])

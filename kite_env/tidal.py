@@ -19,9 +19,13 @@ business):
   parked kite to the launch point is not flown).
 
 The tide is a :class:`kite_env.flow.TidalFlow` (M2, optionally with an S2 constituent for the
-spring-neap cycle) flooding towards ``direction_deg`` and ebbing towards ``ebb_direction_deg``.
+spring-neap cycle) flooding towards ``direction_deg`` and ebbing towards ``ebb_direction_deg``, or
+a site's record (``site``: :mod:`kite_env.site`, from the record time ``site_start_s``; its water
+depth, directions and shear are the record's; the supervisor reads it at ``reference_height_m``
+above the seabed and counts a flow within 90 deg of ``direction_deg`` as flood).
 Each segment's flow is that tide with its clock moved to the segment's start (both constituents'
-phases shifted) and turbulence from its own seed (from the cycle's seed and the segment's number).
+phases shifted, or the record's time moved on) and turbulence from its own seed (from the cycle's
+seed and the segment's number).
 
 The parking controller offers ``parked_design() -> KiteDesign`` (the kite as parked) and
 ``__call__(t, x, loads) -> rudder (rad)``.
@@ -75,6 +79,11 @@ def default_config() -> dict[str, Any]:
             "shear_exponent": 0.0,
             "water_depth_m": None,         # m; None: the design's default (kite_env.energy.default_conditions)
         },
+        "site": None,                      # a site (name, TOML path or Site): its record replaces the tide's
+                                           # speeds, directions, shear and water depth
+        "site_start_s": None,              # s, the record's time at the start; None: its first time
+        "reference_height_m": None,        # m above the seabed where the supervisor reads a site's record;
+                                           # None: the power curve's mean operating height (else mid-depth)
         "cycles": 1.0,                     # duration in periods of the first constituent
         "launch_depth_m": None,            # m below the surface; None: the design's default
         "park_speed_m_s": None,            # m/s; None: 1.1 x the power curve's cut-in speed
@@ -214,6 +223,16 @@ def _shifted(tide: dict, t0: float, seed: int) -> dict:
     return out
 
 
+def _site(spec):
+    from kite_env.site import Site, load_site
+
+    if spec is None or isinstance(spec, Site):
+        return spec
+    if not isinstance(spec, str):
+        raise ValueError(f"site: expected a site name, the path of its TOML file or a Site, got {spec!r}")
+    return load_site(spec)
+
+
 def tide_speed(flow: TidalFlow, t_s: np.ndarray) -> np.ndarray:
     """The tide's mean speed (m/s) at its reference height, signed: + flooding, - ebbing."""
     z = -flow.shear_reference_height_m
@@ -239,8 +258,27 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
     tide["water_depth_m"] = water_default if tide["water_depth_m"] is None else tide["water_depth_m"]
     check_number("tide.period_s", tide["period_s"], 1.0, 1e7)
     check_number("tide.s2_period_s", tide["s2_period_s"], 1.0, 1e7)
-    reference = TidalFlow.from_config(dict(tide, turbulence_intensity=0.0))      # validates the tide
     cycles = check_number("cycles", cfg["cycles"], 0.0, 1000.0, lo_open=True)
+    site = _site(cfg["site"])
+    if site is None:
+        reference = TidalFlow.from_config(dict(tide, turbulence_intensity=0.0))      # validates the tide
+    else:
+        first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+        site_start = first if cfg["site_start_s"] is None else \
+            check_number("site_start_s", cfg["site_start_s"], first, last)
+        end_s = site_start + cycles * tide["period_s"]
+        if end_s > last + 1e-6:
+            raise ValueError(f"cycles: {cycles:g} periods of {tide['period_s']:g} s from {site_start:g} s run past "
+                             f"the end of site {site.name!r}'s record; allowed range (0, "
+                             f"{(last - site_start) / tide['period_s']:.4g}]")
+        tide["water_depth_m"] = site.water_depth_m
+        operating = [b["mean_height_m"] for b in (curve.bins if curve is not None else [])
+                     if curve.cut_in_m_s is not None and b["speed_m_s"] >= curve.cut_in_m_s]
+        ref_h = cfg["reference_height_m"]
+        ref_h = (float(np.mean(operating)) if operating else 0.5 * site.water_depth_m) if ref_h is None else \
+            check_number("reference_height_m", ref_h, 0.5, site.water_depth_m)
+        reference = TidalFlow(site=site.table, site_start_s=site_start, water_depth_m=site.water_depth_m,
+                              direction_deg=tide["direction_deg"], shear_reference_height_m=ref_h)
     launch_depth = launch_default if cfg["launch_depth_m"] is None else cfg["launch_depth_m"]
     launch_depth = check_number("launch_depth_m", launch_depth, 0.0, tide["water_depth_m"], lo_open=True,
                                 hi_open=True)
@@ -279,7 +317,13 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
 
     while k < n:
         seed = int(np.random.SeedSequence([int(cfg["seed"]), segment]).generate_state(1)[0] >> 1)
-        flow_kwargs = _shifted(tide, t[k], seed)
+        if site is None:
+            flow_kwargs = plant_flow = _shifted(tide, t[k], seed)
+        else:
+            turbulence = {key: tide[key] for key in ("turbulence_intensity", "turbulence_time_s")}
+            flow_kwargs = {"site": site, "site_time_s": site_start + t[k], "seed": seed, **turbulence}
+            plant_flow = {"site": site.table, "site_start_s": site_start + t[k], "seed": seed,
+                          "water_depth_m": site.water_depth_m, "direction_deg": tide["direction_deg"], **turbulence}
         if fly:
             end = next_index(k + 1, lambda s: s < park_speed)
             rec.events.append({"t": float(t[k]), "kind": "launch", "tide_m_s": float(tide_now[k]),
@@ -309,7 +353,7 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
             end = next_index(k + 1, lambda s: s >= launch_speed)
             rec.events.append({"t": float(t[k]), "kind": "park", "tide_m_s": float(tide_now[k]),
                                "message": f"parked at {speed[k]:.2f} m/s"})
-            flow = TidalFlow.from_config(flow_kwargs)
+            flow = TidalFlow.from_config(plant_flow)
             plant = KitePlant(parked_design, flow)
             x0 = x_last if x_last is not None else initial_state(d, flow, launch_depth)
             traj = simulate(plant, x0, parking, (end - k) * dt, dt, rudder0_rad=rudder_last, stop_on=("surface",),
@@ -335,6 +379,8 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
     if progress is not None:
         progress(float(t[n]), float(t[n]))
     rec.info = {"design": d.name, "agent": agent_name or type(ctl).__name__, "tide": tide,
+                "site": None if site is None else {"name": site.name, "provenance": site.provenance,
+                                                   "start_s": site_start, "reference_height_m": ref_h},
                 "period_s": float(tide["period_s"]), "cycles": cycles, "water_depth_m": float(tide["water_depth_m"]),
                 "launch_depth_m": float(launch_depth), "park_speed_m_s": float(park_speed),
                 "launch_speed_m_s": float(launch_speed), "rated_power_w": d.turbine.rated_power_w,

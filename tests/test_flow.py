@@ -82,10 +82,11 @@ def test_frozen_field_is_advected_with_the_local_mean_flow():
         assert np.linalg.norm(flow.velocity(t, p + cross) - flow.velocity(t, p)) > 1e-3
 
 
-def advection_by_quadrature(flow, t, p, t0=0.0, panels=4000):
-    """``int_t0^t U(tau, h) dtau`` by Gauss-Legendre panels over the mean velocity."""
+def advection_by_quadrature(flow, t, p, t0=0.0, panels=4000, kinks=()):
+    """``int_t0^t U(tau, h) dtau`` by Gauss-Legendre panels over the mean velocity, with panel edges
+    also at the ``kinks`` (times where the velocity's slope jumps)."""
     x, w = np.polynomial.legendre.leggauss(8)
-    edges = np.linspace(t0, t, panels + 1)
+    edges = np.union1d(np.linspace(t0, t, panels + 1), [k for k in kinks if t0 < k < t])
     total = np.zeros(3)
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         for xi, wi in zip(x, w, strict=True):
@@ -103,6 +104,7 @@ ADVECTED = {
     "tide through slack, own ebb direction": dict(speed=0.4, amplitude=1.3, period_s=400.0, phase_deg=-30.0,
                                                   direction_deg=10.0, ebb_direction_deg=230.0, shear_exponent=0.1),
     "site table": dict(site=SITE, water_depth_m=80.0),
+    "site table from a later record time": dict(site=SITE, site_start_s=130.0, water_depth_m=80.0),
 }
 
 
@@ -111,9 +113,10 @@ def test_advection_is_the_time_integral_of_the_mean_flow(case):
     """The closed forms of the water's displacement (tide through its zero crossings, site table
     segments and the held ends) against quadrature of the mean velocity."""
     flow = TidalFlow(turbulence_intensity=0.05, seed=1, **ADVECTED[case])
+    kinks = SITE.time_s - flow.site_start_s if flow.site is not None else ()
     for t in (37.0, 333.3, 1234.5):
         p = at_height(44.0)
-        want = advection_by_quadrature(flow, t, p)      # to about 5e-9 where |U| has kinks (slack water)
+        want = advection_by_quadrature(flow, t, p, kinks=kinks)      # to about 5e-9 where |U| has kinks (slack water)
         np.testing.assert_allclose(flow.advection_m(t, p), want, rtol=0, atol=2e-8 * np.linalg.norm(want))
 
 
@@ -249,6 +252,39 @@ def test_site_table_interpolates_bilinearly(tmp_path):
     flow = TidalFlow(site=SiteTable.read_csv(path), water_depth_m=70.0)
     np.testing.assert_allclose(flow.velocity(600.0, at_height(60.0)), [0.0, 2.6, 0.0], atol=1e-12)
     np.testing.assert_allclose(flow.velocity(300.0, at_height(35.0)), [0.0, 1.85, 0.0], atol=1e-12)
+
+
+def test_a_site_record_read_from_its_start_time():
+    """Episode time t reads the record at site_start_s + t (bilinear, checked with np.interp on the
+    table itself), and before and beyond the record the flow holds its first and last values."""
+    flow = TidalFlow(site=SITE, site_start_s=130.0, water_depth_m=80.0)
+    rad = np.radians(SITE.direction_deg)
+    north, east = SITE.speed_m_s * np.cos(rad), SITE.speed_m_s * np.sin(rad)
+
+    def bilinear(comp, t_rec, h):
+        by_height = [np.interp(t_rec, SITE.time_s, comp[:, j]) for j in range(SITE.height_m.size)]
+        return np.interp(h, SITE.height_m, by_height)
+
+    for t, h in ((0.0, 44.0), (50.0, 10.0), (119.0, 70.0), (200.0, 5.0)):
+        want = [bilinear(north, 130.0 + t, h), bilinear(east, 130.0 + t, h), 0.0]
+        np.testing.assert_allclose(flow.mean_velocity(t, at_height(h)), want, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"flow.site_start_s: 300.0 is outside the allowed range \[0.0, 250.0\]"):
+        TidalFlow(site=SITE, site_start_s=300.0, water_depth_m=80.0)
+    with pytest.raises(ValueError, match="flow.site_start_s: a record time needs a site table"):
+        TidalFlow(site_start_s=10.0)
+
+
+def test_a_padded_site_table_is_the_same_flow():
+    """Tables of several sites stack padded to a common size (the env's vector of kites): the
+    padded table gives the same velocity, rates and displacement, inside the record and beyond it."""
+    flow = TidalFlow(site=SITE, site_start_s=40.0, turbulence_intensity=0.1, seed=3, water_depth_m=80.0)
+    row, modes, *site = flow.arrays()
+    padded = SITE.kernel_arrays(SITE.time_s.size + 3, SITE.height_m.size + 2)
+    for t in (0.0, 55.5, 180.0, 400.0):              # the record ends at 250 s, t = 210 s
+        for h in (2.0, 44.0, 79.0):
+            args = (t, 3.0, -1.0, -h, 0.4, -0.2, 0.3, row, modes)
+            np.testing.assert_allclose(flow_eval_t(*args, *padded), flow_eval_t(*args, *site), rtol=1e-13,
+                                       atol=1e-13)
 
 
 def test_flow_validation_names_the_field():

@@ -125,3 +125,36 @@ def test_bad_tides_are_named():
         run_tidal_cycle(baseline, SeabedParking())
     with pytest.raises(ValueError, match=r"tidal cycle.tide: unknown key 'amplitud'"):
         run_tidal_cycle(baseline, SeabedParking(), config={"tide": {"amplitud": 2.0}, "park_speed_m_s": 0.5})
+
+
+def write_tidal_site(tmp_path, period_s=1800.0, amplitude=1.8):
+    """A made-up record, uniform in height: ``amplitude cos(2 pi t / period)`` flooding towards 30 deg
+    (positive) and ebbing towards 210 deg, every 30 s for two periods."""
+    times = np.arange(0.0, 2 * period_s + 1.0, 30.0)
+    signed = amplitude * np.cos(2 * np.pi * times / period_s)
+    rows = ["time_s,height_m,speed_m_s,direction_deg"]
+    rows += [f"{t},{h},{abs(s)!r},{30.0 if s >= 0 else 210.0}" for t, s in zip(times, signed.tolist(), strict=True)
+             for h in (0.0, 100.0)]
+    (tmp_path / "tide.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "tide.toml").write_text('provenance = "made up for a test"\nwater_depth_m = 100.0\ntable = "tide.csv"\n')
+    return str(tmp_path / "tide.toml"), times, signed
+
+
+def test_a_sites_record_is_flown_through_its_slack_water(tmp_path):
+    """A site's record drives the supervisor and every flight and park on one clock: flood, park
+    through slack, ebb, with the flights' flows the record's (uniform in height) at each time."""
+    site, times, signed = write_tidal_site(tmp_path)
+    config = {"site": site, "site_start_s": 0.0, "cycles": 0.5, "tide": {"period_s": 1800.0},
+              "park_speed_m_s": 0.5}
+    cycle = run_tidal_cycle(baseline, SeabedParking("deep_green"), "deep_green", config)
+    s = cycle.summary()
+    assert [e["kind"] for e in s["events"] if e["kind"] != "touchdown"] == ["launch", "park", "launch"]
+    assert s["site"]["name"] == "tide" and s["water_depth_m"] == 100.0
+    np.testing.assert_allclose(cycle.tide_m_s, np.interp(cycle.t_s, times, signed), rtol=0, atol=1e-9)
+    flying = cycle.mode == MODE_FLY
+    assert np.max(np.abs(cycle.flow_at_kite_m_s[flying] - np.abs(cycle.tide_m_s[flying]))) < 1e-6
+    assert s["flights_ended_by_accident"] == 0 and s["flood_energy_kwh"] > 0.0 and s["ebb_energy_kwh"] > 0.0
+    with pytest.raises(ValueError, match=r"cycles: 3 periods of 1800 s from 0 s run past the end of site 'tide'"):
+        run_tidal_cycle(baseline, SeabedParking(), "deep_green", dict(config, cycles=3.0))
+    with pytest.raises(ValueError, match=r"site_start_s: 5000.0 is outside the allowed range \[0.0, 3600.0\]"):
+        run_tidal_cycle(baseline, SeabedParking(), "deep_green", dict(config, site_start_s=5000.0))

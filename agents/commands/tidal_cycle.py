@@ -3,11 +3,13 @@
     kite-env tidal-cycle --design deep_green
     kite-env tidal-cycle --design deep_green --cycles 28 --spring-neap 0.5      # a spring-neap cycle
     kite-env tidal-cycle --agent agents/pretrained/ppo_power --amplitude 2.0
+    kite-env tidal-cycle --design deep_green --site example --site-start 86400   # a site's record
 
 An M2 tide (``--amplitude``, ``--period``; with ``--spring-neap`` an S2 constituent of that
 amplitude), flooding towards 30 deg and ebbing towards 210 deg, is flown end to end
 (kite_env.tidal): the agent flies while the tide runs, agents.parking.SeabedParking parks the kite
-on the seabed through slack water, and each tide starts with a launch by the flow-dependent
+on the seabed through slack water (or ``--site``: a site's record from ``--site-start`` s, e.g.
+configs/sites/example), and each tide starts with a launch by the flow-dependent
 initiation. The agent's power curve on the design (``--power-curve``, by default the file
 scripts/power_curve.py writes, measured first if it is missing) sets the park speed (1.1 x its
 cut-in speed) and predicts the energy from the time spent at each speed.
@@ -43,6 +45,8 @@ def main(argv=None) -> int:
     ap.add_argument("--period", type=float, default=44714.0, help="M2 period, s")
     ap.add_argument("--spring-neap", type=float, default=0.0, metavar="S2_AMPLITUDE",
                     help="amplitude of an S2 constituent, m/s (0: none)")
+    ap.add_argument("--site", default=None, help="a site (name in configs/sites/ or TOML path) instead of the tide")
+    ap.add_argument("--site-start", type=float, default=None, help="s, the record's time at the start")
     ap.add_argument("--turbulence", type=float, default=0.05, help="turbulence intensity")
     ap.add_argument("--water-depth", type=float, default=None, help="m (default: the design's)")
     ap.add_argument("--power-curve", type=Path, default=None, help="power_curve.json of the agent on the design")
@@ -57,6 +61,7 @@ def main(argv=None) -> int:
         measure_power_curve(["--design", args.design, "--agent", args.agent, "--out", str(curve_path.parent)])
     curve = PowerCurve.from_json(curve_path)
     config = {"cycles": args.cycles, "seed": args.seed, "park_speed_m_s": args.park_speed,
+              "site": args.site, "site_start_s": args.site_start,
               "tide": {"amplitude": args.amplitude, "period_s": args.period, "s2_amplitude": args.spring_neap,
                        "turbulence_intensity": args.turbulence, "water_depth_m": args.water_depth}}
     total_h = args.cycles * args.period / 3600.0
@@ -67,7 +72,8 @@ def main(argv=None) -> int:
 
         cycle = run_tidal_cycle(agent_factory(args.agent), SeabedParking(args.design), args.design, config, curve,
                                 progress, agent_name=label(args.agent))
-    out = args.out or Path("out/tidal_cycle") / f"{Path(args.design).stem}_{label(args.agent)}"
+    where = f"_{Path(args.site).stem}" if args.site else ""
+    out = args.out or Path("out/tidal_cycle") / f"{Path(args.design).stem}_{label(args.agent)}{where}"
     cycle.save(out)
     s = cycle.summary()
     print(f"\n## {s['design']}, {s['agent']}: {s['cycles']:g} tidal cycle(s) of {s['period_s'] / 3600:.2f} h\n")
