@@ -31,8 +31,10 @@ from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
 from kite_env.rotor import design_point, induction_for_power_t
 from kite_env.tether import drag_integral_t
 
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}   # no nnan/ninf: finiteness is checked
-_JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+# no fastmath flags: with them LLVM rounds a kernel differently when it compiles it in this process
+# and when it loads it from the cache (inlining decides where it contracts and reassociates), so
+# results would depend on whether the cache was warm (see _cache and tests/test_determinism.py)
+_JIT = {"cache": True, "nogil": True}
 
 # --- design parameter layout -------------------------------------------------------------------
 P_MINV = 0            # 36, (M_RB + M_A)^-1 row-major
@@ -500,7 +502,7 @@ def actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspa
     return delta
 
 
-@njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def plant_step_batch(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, rows, modes, sv, st, sh, work, aux):
     """Advance N kites (``x (N, 13)``, ``t (N,)``, ``delta (N,)``) by ``dt`` in parallel."""
     for i in prange(x.shape[0]):

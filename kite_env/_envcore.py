@@ -11,12 +11,12 @@ import math
 from numba import njit, prange
 
 from kite_env import _core
-from kite_env._core import A_ALPHA, A_BETA, A_CLAMPED, A_POWER, A_SPEED, A_TENSION, FASTMATH, P_ACT_MAX, P_ACT_RATE
+from kite_env._core import A_ALPHA, A_BETA, A_CLAMPED, A_POWER, A_SPEED, A_TENSION, P_ACT_MAX, P_ACT_RATE
 from kite_env.flow import F_DEPTH, empty_site_arrays, mean_flow_t
 from kite_env.frames import rotation_t, sphere_coordinates_t, sphere_rates_t
 from kite_env.path import closest_point_t, great_circle_t, lemniscate_t
 
-_JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+_JIT = {"cache": True, "nogil": True}      # no fastmath: see _core._JIT
 
 # per-kite state
 KS_X = 0              # 13, the plant state
@@ -266,7 +266,7 @@ def env_step_serial(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes
                    rewards, ends, truncs)
 
 
-@njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def env_step_parallel(actions, kites, prm, hcoef, hshape, henv, hspan, rows, modes, ep, work, aux, obs, info,
                       rewards, ends, truncs):
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""

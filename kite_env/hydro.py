@@ -57,9 +57,7 @@ ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o abo
 MAX_ALPHA_SEGMENTS = 20       # B-spline of o - 2 segments (at most this many)
 BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (_core.work_size's 20)
 
-_JIT = {"cache": True, "nogil": True}
-# reassociation lets the six dot products vectorise; no nnan/ninf: finiteness is still checked
-_JIT_FAST = {**_JIT, "fastmath": {"nsz", "arcp", "contract", "afn", "reassoc"}}
+_JIT = {"cache": True, "nogil": True}      # no fastmath: see _core._JIT
 
 
 # --- tables ------------------------------------------------------------------------------------
@@ -755,7 +753,7 @@ def _scale(x, lo, hi):
     return s, False
 
 
-@njit(**_JIT_FAST)
+@njit(**_JIT)
 def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients and an envelope-clamp flag; a pure function of arrays.
 

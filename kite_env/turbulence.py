@@ -38,8 +38,6 @@ N_MODES = 64
 MODE_ROWS = 7                      # k_north, k_east, k_down (rad/m), phase (rad), a_north, a_east, a_down
 Y_LO, Y_HI = 0.1, 16.0             # the kept band of k / k_e
 
-_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}     # no nnan/ninf: finiteness is checked
-
 
 def energy_spectrum_shape(y):
     """von Karman's ``E(k)`` up to a constant, ``y = k / k_e``."""
@@ -103,7 +101,7 @@ def empty_modes() -> np.ndarray:
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
 
 
-@njit(cache=True, nogil=True, fastmath=_FASTMATH, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _sincos(theta):
     """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
     17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]), then doubled."""
@@ -118,7 +116,7 @@ def _sincos(theta):
     return c * c - s * s, 2.0 * s * c
 
 
-@njit(cache=True, nogil=True, fastmath=_FASTMATH)
+@njit(cache=True, nogil=True)
 def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d):
     """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s).
 
