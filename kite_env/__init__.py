@@ -6,11 +6,15 @@ knows nothing of Stable-Baselines3. ``import kite_env`` registers ``TidalKite-v0
 
 from gymnasium.envs.registration import register, registry
 
-from kite_env.design import KiteDesign, load_design
+from kite_env import _cache
+
+_cache.check()      # before any kernel runs: numba's cache must not hold kernels of older sources
+
+from kite_env.design import KiteDesign, load_design  # noqa: E402
 from kite_env.env import TidalKiteEnv  # noqa: E402
-from kite_env.flow import SiteTable, TidalFlow
-from kite_env.plant import FORCE_SOURCES, KitePlant
-from kite_env.simulation import Trajectory, simulate
+from kite_env.flow import SiteTable, TidalFlow  # noqa: E402
+from kite_env.plant import FORCE_SOURCES, KitePlant  # noqa: E402
+from kite_env.simulation import Trajectory, simulate  # noqa: E402
 from kite_env.vector import TidalKiteVectorEnv  # noqa: E402
 
 if "TidalKite-v0" not in registry:
