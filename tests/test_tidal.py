@@ -136,7 +136,8 @@ def write_tidal_site(tmp_path, period_s=1800.0, amplitude=1.8):
     rows += [f"{t},{h},{abs(s)!r},{30.0 if s >= 0 else 210.0}" for t, s in zip(times, signed.tolist(), strict=True)
              for h in (0.0, 100.0)]
     (tmp_path / "tide.csv").write_text("\n".join(rows) + "\n")
-    (tmp_path / "tide.toml").write_text('provenance = "made up for a test"\nwater_depth_m = 100.0\ntable = "tide.csv"\n')
+    (tmp_path / "tide.toml").write_text('provenance = "made up for a test"\nwater_depth_m = 100.0\n'
+                                        'table = "tide.csv"\n')
     return str(tmp_path / "tide.toml"), times, signed
 
 
