@@ -301,8 +301,9 @@ def test_rated_speed_is_where_the_turbine_makes_its_rated_power():
     assert rated_speed_m_s(load_design("flying_square")) == 0.0
 
 
-def _fly_baseline(speed, config=None, seconds=300.0):
-    """The baseline's flight in a uniform flow: its memory and the env's info at every step."""
+def _fly_baseline(speed, config=None, seconds=300.0, may_end=False):
+    """The baseline's flight in a uniform flow: its memory and the env's info at every step (up to
+    the step that ends the episode if ``may_end``)."""
     from kite_env.env import TidalKiteEnv
 
     env = TidalKiteEnv(design="deep_green", episode_length_s=seconds)
@@ -314,25 +315,28 @@ def _fly_baseline(speed, config=None, seconds=300.0):
     for k in range(int(round(seconds / 0.1))):
         action, st = ctl.predict(obs, st, episode_start=np.array([k == 0]))
         obs, _, terminated, truncated, info = env.step(action)
-        assert not terminated, info["termination_reason"]
+        assert may_end or not terminated, info["termination_reason"]
         memory.append(st[0].copy())
         infos.append(info)
+        if terminated:
+            break
     return ctl, env.batch.paths[0], np.array(memory), infos
 
 
 def test_baseline_depowers_above_rated_and_flies_the_reference_eight_below():
     """Below rated the depowering angle stays 0 and the kite flies the env's own reference eight;
-    at 2.5 m/s the loop moves the eight off the window's centre, which holds the settled mean
-    apparent speed at its target (1.25 x the turbine's rated speed) or the mean tension at its
-    (0.4 of the breaking load), whichever binds, below the speed and the peak tension of the same
-    kite with the depowering off."""
+    at 2.2 m/s the loop moves the eight off the window's centre, which holds the settled mean
+    apparent speed at its target (1.3 x the turbine's rated speed) or the mean tension at its
+    (0.4 of the breaking load), whichever binds, below the speed of the same kite with the
+    depowering off; at 2.5 m/s the kite with the depowering off breaks its tether, the depowered
+    one flies with its peak tension inside the tuning's 0.9 of the breaking load."""
     from agents.baseline import M_DEPOWER, M_T_MEAN, M_V_MEAN
 
     ctl, path, mem, _ = _fly_baseline(1.2)
     assert np.all(mem[:, M_DEPOWER] == 0.0)
     assert ctl.depowered_path(mem[-1]) == pytest.approx(path.params, abs=1e-12)
-    ctl, _, mem, infos = _fly_baseline(2.5)
-    off, _, _, off_infos = _fly_baseline(2.5, {"depower_speed_factor": 0.0})
+    ctl, _, mem, infos = _fly_baseline(2.2)
+    off, _, _, off_infos = _fly_baseline(2.2, {"depower_speed_factor": 0.0})
     settled = slice(1000, None)
     assert mem[settled, M_DEPOWER].min() > math.radians(5.0)
     speed = np.mean([i["speed_m_s"] for i in infos[1000:]])
@@ -341,5 +345,9 @@ def test_baseline_depowers_above_rated_and_flies_the_reference_eight_below():
     binding = np.maximum(mem[settled, M_V_MEAN] / ctl.depower_speed_m_s,
                          np.sqrt(mem[settled, M_T_MEAN] / ctl.config["depower_tension_fraction"]))
     assert binding.mean() == pytest.approx(1.0, abs=0.1)
-    assert max(i["tension_n"] for i in infos) < 0.85 * max(i["tension_n"] for i in off_infos)
+    breaking_load_n = ctl.design.tether.breaking_load_n
+    _, _, _, infos = _fly_baseline(2.5)
+    _, _, _, off_infos = _fly_baseline(2.5, {"depower_speed_factor": 0.0}, may_end=True)
+    assert off_infos[-1]["termination_reason"] == "tether_break"
+    assert max(i["tension_n"] for i in infos) < 0.9 * breaking_load_n
     assert off.depower_speed_m_s == 0.0

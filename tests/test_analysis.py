@@ -21,8 +21,11 @@ def test_stored_table_is_reproduced_by_the_analysis(name):
     grid["rudder_deg"] = [0.0, grid["rudder_deg"][-1]]
     fresh = analyse(basis, grid)
     stored = CoefficientTable.read_csv(basis.config_path(basis.config["hydro"]["table"]))
-    index = {tuple(np.round(row, 9)): k for k, row in enumerate(stored.inputs)}
-    rows = [index[tuple(np.round(row, 9))] for row in fresh.inputs]
+    # the stored inputs keep the CSV's nine significant digits (a yaw rate above 1 rad/s keeps
+    # eight decimals), so both sides are compared at that precision
+    key = lambda row: tuple(float(f"{v:.9g}") for v in row)                    # noqa: E731
+    index = {key(row): k for k, row in enumerate(stored.inputs)}
+    rows = [index[key(row)] for row in fresh.inputs]
     np.testing.assert_allclose(fresh.outputs, stored.outputs[rows], rtol=1e-6, atol=1e-8)
     assert fresh.provenance["damping_derivatives"] == pytest.approx(stored.provenance["damping_derivatives"], rel=1e-6)
 

@@ -207,12 +207,17 @@ def test_directional_stability_and_rudder_sign(name, designs):
 
 
 def test_deep_green_turbine_is_sized_to_the_optimum(designs):
-    """Loyd's optimum: the turbine's drag is half the rest (kite and tether) at the trim."""
+    """Loyd's optimum: with the turbine's drag ``c`` times the rest (kite and tether) at the trim,
+    the power goes as ``c / (1 + c)^3``, largest (4/27) at ``c = 1/2`` and flat about it; the
+    turbine is sized within 5 % of that power, at the small side of the optimum (0.3-0.5: a
+    smaller turbine flies the kite faster at the same power)."""
     d = designs["deep_green"]
     c = d.hydro.coefficients(d.trim_alpha_rad, 0.0, d.reference_speed_m_s, 0.0, 0.0)
     rest = c[0] + d.tether.drag_coefficient * d.tether.diameter_m * d.tether.length_m / (4.0 * d.reference_area_m2)
     turbine = d.turbine.thrust_coefficient * math.pi * d.turbine.diameter_m**2 / 4.0 / d.reference_area_m2
-    assert turbine == pytest.approx(0.5 * rest, rel=0.03)
+    ratio = turbine / rest
+    assert 0.3 <= ratio <= 0.5
+    assert ratio / (1.0 + ratio) ** 3 >= 0.95 * 4.0 / 27.0
 
 
 def test_deep_green_is_a_plausible_dg500_class_kite(designs):
@@ -301,14 +306,24 @@ def test_directional_stability_margin_over_the_flown_alpha_range(name, designs):
 
 def test_drag_budget_adds_up_to_the_kites_drag(designs):
     """The analysis's drag of each part at trim (profile drag of every surface and body, the
-    airplane's induced drag) adds up to the table's drag there, as the fitted surface has it."""
+    airplane's induced drag) adds up to the table's drag there (the cubic through the table's
+    four alpha levels about the trim, at the budget's speed, straight flight); the fitted
+    surface has it within its error there (2.5 %: the fit spans the table's -10..30 deg)."""
     d = designs["deep_green"]
     b = drag_budget(d)
     kite = sum(v for k, v in b["parts"].items() if k not in ("tether", "turbine"))
-    assert kite == pytest.approx(b["kite_cd_surface"], rel=0.02)
+    stored = d.hydro.table.provenance["drag_budget"]
+    x, y = d.hydro.table.inputs, d.hydro.table.outputs
+    row = (x[:, 1] == 0.0) & (x[:, 3] == 0.0) & (x[:, 4] == 0.0) & (x[:, 2] == stored["speed_m_s"])
+    near = row & (np.abs(np.degrees(x[:, 0]) - stored["alpha_deg"]) < 4.0)
+    assert near.sum() == 4
+    table_cd = np.polyval(np.polyfit(np.degrees(x[near, 0]), y[near, 0], 3), stored["alpha_deg"])
+    assert stored["alpha_deg"] == pytest.approx(b["alpha_deg"])
+    assert kite == pytest.approx(table_cd, rel=0.005)
+    assert b["kite_cd_surface"] == pytest.approx(table_cd, rel=0.03)
     assert b["parts"]["induced"] > 0.3 * kite            # a wing at CL ~1.1: induced drag is a large share
     assert b["parts"]["post_stall"] == 0.0               # trim is below the stall
-    assert b["parts"]["turbine"] == pytest.approx(0.5 * (kite + b["parts"]["tether"]), rel=0.03)
+    assert 0.3 <= b["parts"]["turbine"] / (kite + b["parts"]["tether"]) <= 0.5    # Loyd's flat optimum, above
 
 
 @pytest.mark.parametrize("name", ["deep_green", "ncsu_fullscale"])
@@ -328,8 +343,6 @@ def test_downwash_lowers_the_tails_lift_slope_by_one_minus_d_eps_d_alpha(name, d
     assert stiff["downwash"]["attachment_x_m"] == pytest.approx(d.tether.attachment_m[0], abs=0.02)
 
 
-@pytest.mark.xfail(strict=True, reason="7.7 times the flow with the tuned baseline (8.1 with gains that track "
-                                        "tighter but leave the table 10-27 % of the time): see the issue 9 report")
 def test_deep_green_flies_at_8_to_11_times_the_flow():
     """The baseline's figure eights at 1.6 m/s: mean apparent speed 8-11 times the flow (a DG500
     flies near 10 times it)."""

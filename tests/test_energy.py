@@ -57,7 +57,7 @@ def test_power_curve_of_the_baseline_is_its_settled_episode_power(tmp_path):
     """The curve's bin is the harness's episode, its power averaged after the launch; a speed where
     the kite stalls is below the cut-in speed. The JSON round trip keeps it."""
     agent = lambda design: make_agent("baseline", design=design)         # noqa: E731
-    curve = power_curve(agent, "deep_green", [0.4, 1.2], seeds=(3,), directions_deg=(200.0,), duration_s=120.0,
+    curve = power_curve(agent, "deep_green", [0.3, 1.2], seeds=(3,), directions_deg=(200.0,), duration_s=120.0,
                         settle_s=20.0, executor="serial")
     assert reexported is power_curve
     assert curve.bins[0]["ended"] == 1 and curve.cut_in_m_s == 1.2

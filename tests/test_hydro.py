@@ -104,12 +104,22 @@ def test_compiled_evaluation_matches_numpy_basis(designs, rng):
 
 
 def test_inputs_outside_the_envelope_are_clamped_and_flagged(designs):
+    """Past a sideslip, speed, yaw-rate or rudder edge the surface holds its edge values; past the
+    alpha edge the lateral coefficients do (lift, drag and pitch go over to the flat plate, tested
+    below); both are flagged."""
     s = designs["deep_green"].hydro
+    a, (b_lo, b_hi), (v_lo, v_hi) = 0.1, s.envelope[1], s.envelope[2]
+    inside, flag_in = s.coefficients(a, b_hi, v_hi, 0.0, 0.0, return_clamped=True)
+    assert not flag_in
+    for args in ((a, b_hi + 0.2, v_hi, 0.0, 0.0), (a, b_hi, v_hi + 5.0, 0.0, 0.0)):
+        beyond, flag_out = s.coefficients(*args, return_clamped=True)
+        assert flag_out
+        np.testing.assert_allclose(beyond, inside, rtol=0, atol=1e-15)
     a_hi = s.envelope[0, 1]
     inside, flag_in = s.coefficients(a_hi, 0.0, 10.0, 0.0, 0.0, return_clamped=True)
     beyond, flag_out = s.coefficients(a_hi + 0.3, 0.0, 10.0, 0.0, 0.0, return_clamped=True)
     assert not flag_in and flag_out
-    np.testing.assert_allclose(beyond, inside, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(beyond[[2, 3, 5]], inside[[2, 3, 5]], rtol=0, atol=1e-15)
 
 
 def test_frame_import_round_trip(designs, tmp_path):

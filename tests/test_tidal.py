@@ -9,6 +9,7 @@ import pytest
 from agents import make_agent
 from agents.parking import SeabedParking
 from kite_env import KitePlant, TidalFlow, load_design, simulate
+from kite_env.batch import depth_limits
 from kite_env.energy import power_curve
 from kite_env.env import TidalKiteEnv
 from kite_env.flow import mean_flow_t
@@ -58,7 +59,8 @@ def test_parking_ballasts_the_kite_to_its_net_weight():
 def test_parking_levels_the_kite_out_instead_of_climbing():
     """Taken over on an up-going leg of the figure eight, the parking controller levels the kite
     out and flies it to the window's edge, where it slows; with the rudder merely centred it
-    climbs twice as high."""
+    climbs twice as high, and the levelled kite stays below the env's band (its surface limit and
+    the margin inside it)."""
     env = TidalKiteEnv(design="deep_green", episode_length_s=120.0)
     obs, _ = env.reset(seed=1, options={"flow": {"speed": 0.6, "direction_deg": 30.0, "water_depth_m": 100.0},
                                         "depth": 50.0})
@@ -77,7 +79,9 @@ def test_parking_levels_the_kite_out_instead_of_climbing():
     levelled = simulate(plant, x0, park, 150.0, rudder0_rad=rudder0, stop_on=())
     centred = simulate(plant, x0, lambda t, x, loads: 0.0, 150.0, rudder0_rad=rudder0, stop_on=())
     rise = lambda traj: float(np.max(-traj.x[:, 5]) + x0[5])              # noqa: E731
-    assert rise(levelled) < 0.5 * rise(centred) and rise(levelled) < 15.0
+    surface, _, margin = depth_limits(plant.design, TidalKiteEnv().batch.config["limits"])
+    assert rise(levelled) < 0.5 * rise(centred)
+    assert np.max(-levelled.x[:, 5]) < 100.0 - surface - margin          # below the band's ceiling
     assert np.max(np.abs(levelled.sphere["azimuth"][-300:])) > math.radians(70.0)     # at the edge ...
     assert levelled.loads["speed"][-300:].mean() < 2.0 * 0.6                          # ... slow
 

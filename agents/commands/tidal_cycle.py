@@ -24,11 +24,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from power_curve import default_out as default_curve_path
-from power_curve import main as measure_power_curve
 from tqdm import tqdm
 
 from agents.commands.benchmark import agent_factory, label
+from agents.commands.power_curve import default_out as default_curve_path
+from agents.commands.power_curve import main as measure_power_curve
 from agents.parking import SeabedParking
 from kite_env.energy import PowerCurve
 from kite_env.tidal import run_tidal_cycle
