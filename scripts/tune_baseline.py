@@ -5,8 +5,10 @@
 The method, which the written config records with its figures:
 
 1. Identify the turn-rate law ``chi_dot = -c1 v_a (delta - c0)``: constant-rudder circles at three
-   flow speeds and six rudder angles in deep water, the steady course rate and apparent speed
-   averaged after the transient, ``c1`` and ``c0`` by least squares.
+   flow speeds and six rudder angles in free water (no seabed: a constant-rudder circle drifts to
+   the window's centre, at the seabed's level, and a circle that lies on the seabed turns at no
+   rate), the steady course rate and apparent speed averaged after the transient, ``c1`` and
+   ``c0`` by least squares.
 2. Identify the depowering's feedforward ratio ``depower_speed_ratio``: the kite's mean apparent
    speed over the flow on the reference eight above rated, flown with the depowering off in the
    two fastest tuning scenarios (after the first 60 s).
@@ -19,7 +21,9 @@ The method, which the written config records with its figures:
    surface limits, keep the peak tension below ``--tension`` (0.9) of the breaking load (the env's
    over-tension zone starts at 0.8) and spend at most ``--outside`` of the time outside the
    hydrodynamic table (the model is not valid there; a controller that earns its power there has
-   found a flaw of the model).
+   found a flaw of the model). Among the configurations within ``--power-tie`` (1 %) of the best
+   power, the one that tracks the env's reference eight best (the least RMS path error in the two
+   slowest scenarios, where the kite is below rated and flies that eight, not a depowered one).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import numpy as np
 from tqdm import tqdm
 
 from agents.baseline import FigureEightController, default_config
-from kite_env import KitePlant, TidalFlow, load_design, simulate
+from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import configs_dir
 from kite_env.batch import default_config as env_default_config
 from kite_env.batch import depth_limits
@@ -53,6 +57,8 @@ TUNING_SCENARIOS = [
      "depth_radii": 0.53, "seed": 1003},
     {"flow": {"speed": 2.5, "direction_deg": 75.0, "turbulence_intensity": 0.08}, "water_radii": 0.89,
      "depth_radii": 0.40, "seed": 1004},    # the fastest start: the kite reaches 8 times the flow in seconds
+    {"flow": {"speed": 2.0, "direction_deg": 210.0, "turbulence_intensity": 0.06}, "water_radii": 1.02,
+     "depth_radii": 0.50, "seed": 1005},    # the highest start: a long dive to the eight, turning near the seabed
 ]
 
 
@@ -66,11 +72,11 @@ def tuning_scenarios(design) -> list[dict]:
 
 GRID = {                # the look-ahead guidance along the env's reference figure eight
     "lookahead_deg": (8.0, 16.0, 24.0),
-    "kp": (0.5, 0.8, 1.5, 2.5),
+    "kp": (0.8, 1.5, 2.5, 4.0),
     "ki": (0.0, 0.1),
     "kd": (0.2, 0.6),
-    "authority": (0.6, 0.8, 0.95),
-    "depower_speed_factor": (1.15, 1.3),
+    "authority": (0.8, 0.95),
+    "depower_speed_factor": (1.15, 1.3, 1.45),
 }
 
 
@@ -79,7 +85,8 @@ def identify_turn_law(design, flows=(1.2, 1.8, 2.4), rudders_deg=(-15, -10, -5, 
     """Least-squares ``c1``, ``c0`` of ``chi_dot = -c1 v_a (delta - c0)`` and the fit's R^2."""
     rows, rates = [], []
     for v, d in itertools.product(flows, rudders_deg):
-        plant = KitePlant(design, TidalFlow(speed=v, water_depth_m=min(1000.0, 3.0 * design.sphere_radius_m)))
+        plant = KitePlant(design, TidalFlow(speed=v, water_depth_m=min(1000.0, 3.0 * design.sphere_radius_m)),
+                          forces=[f for f in FORCE_SOURCES if f != "contact"])
         x0 = plant.initial_state(plant.flow.water_depth_m - 0.4 * design.sphere_radius_m)
         delta = math.radians(d)
         traj = simulate(plant, x0, lambda t, x, loads, delta=delta: delta, duration_s, stop_on=())
@@ -114,21 +121,23 @@ def identify_speed_ratio(design, config, settle_s=60.0):
 
 
 def score(design, config, clearance_m, max_outside, max_tension):
-    """Mean power over the tuning scenarios, or -inf if any terminates, comes too close to a
-    limit, pulls more than ``max_tension`` of the breaking load or spends more than
-    ``max_outside`` of its time outside the hydrodynamic table."""
+    """``(mean power, path error)`` over the tuning scenarios (the path error's RMS over the two
+    slowest), or ``(-inf, inf)`` if any terminates, comes too close to a limit, pulls more than
+    ``max_tension`` of the breaking load or spends more than ``max_outside`` of its time outside the
+    hydrodynamic table."""
     surface, seabed, _ = depth_limits(design, env_default_config()["limits"])
     agent = FigureEightController(design, config)
-    powers = []
-    for sc in tuning_scenarios(design):
+    powers, errors = [], []
+    for sc in sorted(tuning_scenarios(design), key=lambda sc: sc["flow"]["speed"]):
         r = run_episode(agent, sc)
         too_close = (r["min_depth_m"] < surface + clearance_m
                      or r["water_depth_m"] - r["max_depth_m"] < seabed + clearance_m)
         if (r["terminated"] or too_close or r["cycles"] < 3 or r["envelope_exceeded_fraction"] > max_outside
                 or r["peak_tension_n"] > max_tension * r["breaking_load_n"]):
-            return -math.inf, r
+            return -math.inf, math.inf
         powers.append(r["mean_power_w"])
-    return float(np.mean(powers)), None
+        errors.append(r["path_error_rms_deg"])
+    return float(np.mean(powers)), float(np.sqrt(np.mean(np.square(errors[:2]))))
 
 
 def main(argv=None) -> int:
@@ -137,6 +146,8 @@ def main(argv=None) -> int:
     ap.add_argument("--clearance", type=float, default=2.0, help="m kept inside the depth limits")
     ap.add_argument("--outside", type=float, default=0.1, help="largest fraction of time outside the table")
     ap.add_argument("--tension", type=float, default=0.9, help="largest peak tension, a fraction of the breaking load")
+    ap.add_argument("--power-tie", type=float, default=0.01,
+                    help="configurations within this fraction of the best power are ranked by their path error")
     ap.add_argument("--quick", action="store_true", help="a coarser grid (for trying the script)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -149,14 +160,17 @@ def main(argv=None) -> int:
     print(f"speed ratio on the reference eight above rated: {ratio:.2f}")
     grid = {k: v[::2] for k, v in GRID.items()} if args.quick else GRID
     keys = list(grid)
-    best, best_cfg = -math.inf, None
     combos = list(itertools.product(*grid.values()))
+    scored = []
     for values in tqdm(combos, desc="grid search", unit="config"):
         cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "depower_speed_ratio": ratio,
                "guidance": "lookahead"}
-        s, _ = score(design, cfg, args.clearance, args.outside, args.tension)
-        if s > best:
-            best, best_cfg = s, cfg
+        scored.append((*score(design, cfg, args.clearance, args.outside, args.tension), cfg))
+    best = max(power for power, _, _ in scored)
+    best_cfg = None
+    if best > -math.inf:
+        tied = [(error, power, cfg) for power, error, cfg in scored if power >= (1.0 - args.power_tie) * best]
+        best_error, best, best_cfg = min(tied, key=lambda item: item[0])
     if best_cfg is None:
         print("no configuration of the grid flies every tuning scenario", file=sys.stderr)
         return 1
@@ -166,7 +180,8 @@ def main(argv=None) -> int:
               f"constant-rudder circles (R^2 {r2:.3f}); speed ratio above rated {ratio:.2f}; grid of {len(combos)} "
               f"over {', '.join(keys)} on {len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, "
               f"{args.clearance:g} m inside the limits, peak tension <= {args.tension:g} of the breaking load, "
-              f"<= {args.outside:.0%} outside the table), best mean power {best / 1e3:.0f} kW; "
+              f"<= {args.outside:.0%} outside the table; within {args.power_tie:.0%} of the best power the least path "
+              f"error below rated), mean power {best / 1e3:.0f} kW, path error {best_error:.1f} deg; "
               f"{minutes:.1f} min")
     lines = [f"# Baseline figure-eight controller of {design.name}, written by scripts/tune_baseline.py.",
              f"# {tuning}", 'mode = "figure_eight"', 'guidance = "lookahead"']

@@ -293,8 +293,9 @@ def test_track_reward_is_highest_on_the_path_and_falls_off_it():
     """Along the baseline's flight (it flies the reference eight the way the track task asks: down
     through the centre) the track reward is the documented function of the observed distance and
     course error, the observed distance agrees with the harness's, and the reward is near its
-    weight where the kite is on the path and falls with its distance; the same kite moved off the path (turned about the vertical on a lobe) earns less
-    the further it is moved; a circling kite earns much less."""
+    weight where the kite is on the path and falls with its distance; the same kite moved off the
+    path (turned about the vertical on a lobe) earns less the further it is moved; a circling kite
+    earns much less."""
     import copy
 
     sigma = math.radians(3.0)

@@ -108,7 +108,7 @@ def test_inputs_outside_the_envelope_are_clamped_and_flagged(designs):
     alpha edge the lateral coefficients do (lift, drag and pitch go over to the flat plate, tested
     below); both are flagged."""
     s = designs["deep_green"].hydro
-    a, (b_lo, b_hi), (v_lo, v_hi) = 0.1, s.envelope[1], s.envelope[2]
+    a, b_hi, v_hi = 0.1, s.envelope[1, 1], s.envelope[2, 1]
     inside, flag_in = s.coefficients(a, b_hi, v_hi, 0.0, 0.0, return_clamped=True)
     assert not flag_in
     for args in ((a, b_hi + 0.2, v_hi, 0.0, 0.0), (a, b_hi, v_hi + 5.0, 0.0, 0.0)):
