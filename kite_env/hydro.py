@@ -857,7 +857,7 @@ FLAT_PLATE_CD_MAX = 1.2
 BEYOND_TABLE_BLEND_RAD = math.radians(30.0)
 
 
-@njit(**_JIT_FAST)
+@njit(**_JIT)
 def beyond_table_alpha_t(alpha, alpha_lo, alpha_hi, cd_edge, cl_edge, cpitch_edge):
     """``(CD, CL, Cpitch)`` at an angle of attack beyond the table's, from the values at its nearer
     edge (the clamped surface's).
