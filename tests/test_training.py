@@ -175,16 +175,33 @@ def test_evaluate_script_on_the_quick_suite(tmp_path):
     assert (out / "run" / "learning_curve.png").exists()
 
 
-def test_shipped_policy_loads_and_flies_with_its_statistics(tmp_path):
-    shipped = ROOT / "agents" / "pretrained" / "ppo_power"
+SHIPPED = {"ppo_scratch": "configs/train/ppo_scratch.toml"}   # agents/pretrained/NAME: the config it came from
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_policy_loads_and_flies_both_designs_with_its_statistics(name, tmp_path):
+    """Each shipped policy loads with its statistics, carries the command, config and seed that made
+    it, and flies a minute of each reference design without ending, within 20 % of the baseline's
+    power on the same minute."""
+    import shlex
+
+    from agents import make_agent
+
+    shipped = ROOT / "agents" / "pretrained" / name
     policy = load_policy(shipped)
     meta = policy.meta
-    assert meta["algo"] == "ppo" and meta["seed"] == 1 and meta["selected_at_timesteps"] > 0
-    assert meta["command"].startswith("python scripts/train.py --algo ppo --config configs/train/ppo.toml")
-    assert policy.obs_mean.shape == (18,) and np.all(policy.obs_var > 0)
-    result = run_episode(policy, {"design": "deep_green", "flow": {"speed": 1.6, "direction_deg": 80.0},
-                                  "depth": 50.0, "duration_s": 60.0, "seed": 2})
-    assert not result["terminated"] and result["mean_power_w"] > 0.1 * result["loyd_power_w"]
+    assert meta["algo"] == "ppo" and isinstance(meta["seed"], int) and meta["selected_at_timesteps"] > 0
+    words = shlex.split(meta["command"])
+    assert words[:6] == ["kite-env", "train", "--algo", "ppo", "--config", SHIPPED[name]]
+    assert words[words.index("--seed") + 1] == str(meta["seed"])
+    assert (shipped / Path(SHIPPED[name]).name).read_text() == (ROOT / SHIPPED[name]).read_text()
+    assert set(meta["designs"]) == {"deep_green", "ncsu_fullscale"}
+    for design, speed in (("deep_green", 1.6), ("ncsu_fullscale", 1.8)):
+        scenario = {"design": design, "flow": {"speed": speed, "direction_deg": 80.0}, "depth": 50.0,
+                    "duration_s": 60.0, "seed": 2}
+        result = run_episode(policy, scenario)
+        base = run_episode(make_agent("baseline", design=design), scenario)
+        assert not result["terminated"] and result["mean_power_w"] > 0.8 * base["mean_power_w"]
     assert evaluate.learning_curve(shipped, tmp_path) == tmp_path / "learning_curve.png"
 
 

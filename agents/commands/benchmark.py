@@ -1,8 +1,8 @@
 """Benchmark controllers on a suite of scenarios.
 
     kite-env benchmark --agent baseline --suite full
-    kite-env benchmark --agent agents/pretrained/ppo_power --suite quick --out out/ppo_quick
-    kite-env benchmark --compare baseline agents/pretrained/ppo_power --suite full
+    kite-env benchmark --agent agents/pretrained/ppo_scratch --suite quick --out out/ppo_quick
+    kite-env benchmark --compare baseline agents/pretrained/ppo_scratch --suite full
 
 ``--agent`` is ``baseline``, ``constant``, ``random`` or a saved policy (a ``model.zip``, the folder
 holding one, or a checkpoint; loaded with the statistics of the same moment by

@@ -1,6 +1,6 @@
 """Evaluate a trained policy against the baseline on a benchmark suite, and plot its learning curve.
 
-    kite-env evaluate agents/pretrained/ppo_power [--suite full] [--out out/evaluate]
+    kite-env evaluate agents/pretrained/ppo_scratch [--suite full] [--out out/evaluate]
     kite-env evaluate runs/RUN/checkpoints/rl_model_2000000_steps.zip
 
 ``MODEL`` is a ``model.zip``, the folder holding it, or a checkpoint, loaded through
@@ -26,6 +26,9 @@ from agents.commands import pin_to_cpus, set_threads
 from agents.commands.benchmark import compare
 from agents.sb3 import model_path
 from kite_env.benchmark import aggregate, run_suite
+
+
+CURVE_POINTS = 1000       # rows of a learning_curve.csv at most (shipped beside a model)
 
 
 def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -64,6 +67,7 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
         window = max(1, len(returns) // 50)
         smooth = np.convolve(returns, np.ones(window) / window, mode="valid")
         curve = np.column_stack([steps[window - 1:], smooth])
+        curve = curve[np.unique(np.linspace(0, len(curve) - 1, CURVE_POINTS).astype(int))]   # a plot's worth
         evals = read_evaluations(run / "evaluations.csv")
     elif (model_dir / "learning_curve.csv").exists():
         curve = np.loadtxt(model_dir / "learning_curve.csv", delimiter=",", skiprows=1, ndmin=2)

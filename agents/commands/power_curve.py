@@ -1,7 +1,7 @@
 """Measure a controller's power curve on a design, and its annual energy at a site.
 
     kite-env power-curve --design deep_green --agent baseline
-    kite-env power-curve --design ncsu_fullscale --agent agents/pretrained/ppo_power --executor ray
+    kite-env power-curve --design ncsu_fullscale --agent agents/pretrained/ppo_scratch --executor ray
     kite-env power-curve --speeds 0.5 1.0 1.5 2.0 --seeds 0 --directions 30 --duration 120
 
 At each flow speed the agent flies one episode per seed and direction (kite_env.energy.power_curve,

@@ -2,7 +2,7 @@
 
     kite-env tidal-cycle --design deep_green
     kite-env tidal-cycle --design deep_green --cycles 28 --spring-neap 0.5      # a spring-neap cycle
-    kite-env tidal-cycle --agent agents/pretrained/ppo_power --amplitude 2.0
+    kite-env tidal-cycle --agent agents/pretrained/ppo_scratch --amplitude 2.0
     kite-env tidal-cycle --design deep_green --site example --site-start 86400   # a site's record
 
 An M2 tide (``--amplitude``, ``--period``; with ``--spring-neap`` an S2 constituent of that

@@ -303,7 +303,9 @@ def main(argv=None) -> int:
             (best / META_FILE).write_text(json.dumps(
                 {**meta, "timesteps": steps, "selected": f"best evaluation on the suite {ev.get('suite', 'quick')} "
                  f"by {select}", "selected_at_timesteps": steps, "selected_mean_return": float(self.last_mean_reward),
-                 "selected_mean_power_kw": power_kw, "selected_terminations": self._ends}, indent=1) + "\n")
+                 "selected_mean_power_kw": power_kw, "selected_terminations": self._ends,
+                 "selected_at_wall_clock_s": round(time.perf_counter() - t_start, 2),
+                 "selected_at_cpu_time_s": round(time.process_time() - cpu_start, 2)}, indent=1) + "\n")
 
     class TimeBudget(BaseCallback):
         """Ends the run once the budget, counted from the run's start, is spent: wall-clock time, or
