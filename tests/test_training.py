@@ -175,7 +175,8 @@ def test_evaluate_script_on_the_quick_suite(tmp_path):
     assert (out / "run" / "learning_curve.png").exists()
 
 
-SHIPPED = {"ppo_scratch": "configs/train/ppo_scratch.toml"}   # agents/pretrained/NAME: the config it came from
+SHIPPED = {"ppo_scratch": "configs/train/ppo_scratch.toml",              # agents/pretrained/NAME: the config
+           "ppo_residual_hard": "configs/train/ppo_residual_hard.toml"}  # it came from
 
 
 @pytest.mark.parametrize("name", SHIPPED)
