@@ -27,7 +27,6 @@ from agents.commands.benchmark import compare
 from agents.sb3 import model_path
 from kite_env.benchmark import aggregate, run_suite
 
-
 CURVE_POINTS = 1000       # rows of a learning_curve.csv at most (shipped beside a model)
 
 
