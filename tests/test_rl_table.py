@@ -123,3 +123,22 @@ def test_a_model_is_never_chosen_on_a_reported_suite(toy, tmp_path):
     chosen_on_hard.write_text(cfg.replace(f"suite='{toy['pick']}'", f"suite='{toy['suites']['hard']}'"))
     with pytest.raises(SystemExit, match="selects its best model on .*, a reported suite"):
         rl_table.main(["--config", str(chosen_on_hard), "--out", str(tmp_path / "o")])
+
+
+def test_learning_curves_read_the_evaluations_by_column_name(tmp_path):
+    """The curve is the selection suite's power against the budget's clock and the steps, whatever
+    the order of evaluations.csv's columns."""
+    from agents.commands.train import EVALUATION_COLUMNS
+
+    rows = np.array([[5e5, 60.0, 30.0, 700.0, 210.0, 2.0], [1e6, 120.0, 66.0, 900.0, 240.0, 0.0]])
+    order = list(reversed(EVALUATION_COLUMNS))
+    with open(tmp_path / "evaluations.csv", "w") as f:
+        f.write(",".join(order) + "\n")
+        for r in rows:
+            f.write(",".join(f"{r[EVALUATION_COLUMNS.index(c)]:g}" for c in order) + "\n")
+    evals = rl_table.read_evaluations(tmp_path)
+    for clock, t in (("cpu", [0.5, 1.1]), ("wall", [1.0, 2.0])):
+        minutes, steps, power = rl_table.curve_points(evals, clock)
+        np.testing.assert_allclose(minutes, t)
+        np.testing.assert_allclose(steps, [5e5, 1e6])
+        np.testing.assert_allclose(power, [210.0, 240.0])

@@ -23,7 +23,7 @@ mean electrical power, summed return, terminations and peak tension; steps, wall
 env-steps/s of training), ``table.csv`` and ``table.json`` (every run with the command that made it
 and one that repeats it by its step count instead of the clock: ``--total-timesteps`` with the
 steps it reached and no budget, the same run but for the updates the budget cut short),
-``learning_curves.png`` (the selection suite's mean return against wall-clock time and
+``learning_curves.png`` (the selection suite's mean electrical power against the budget's clock and
 against env steps, mean and range over seeds, with the baseline's) and ``logs/``.
 """
 
@@ -227,12 +227,18 @@ def suite_figures(results_json: Path) -> dict:
             "scenarios": len(sc)}
 
 
-def read_evaluations(run: Path) -> np.ndarray | None:
-    path = run / "evaluations.csv"
-    if not path.exists():
-        return None
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return data if data.size else None
+def read_evaluations(run: Path) -> dict[str, np.ndarray] | None:
+    """A run's ``evaluations.csv`` by column name (``agents.commands.train.EVALUATION_COLUMNS``)."""
+    from agents.commands.evaluate import read_evaluations as read_columns
+
+    return read_columns(run / "evaluations.csv")
+
+
+def curve_points(evals: dict[str, np.ndarray], clock: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A run's learning curve: the budget's clock (minutes), the env steps, and the selection
+    suite's mean electrical power (kW) at each evaluation."""
+    t = evals["wall_clock_s" if clock == "wall" else "cpu_time_s"] / 60.0
+    return t, evals["timesteps"], evals["mean_power_kw"]
 
 
 def collect(cfg: dict, out: Path) -> dict:
@@ -375,9 +381,9 @@ def plot_curves(report: dict, out: Path) -> Path | None:
         # against wall clock: each seed held at its last evaluation, mean and range over seeds
         held = []
         for d in data:
-            t = d[:, 1 if report["clock"] == "wall" or d.shape[1] < 5 else 4] / 60.0
+            t, _, power = curve_points(d, report["clock"])
             idx = np.searchsorted(t, grid, side="right") - 1
-            held.append(np.where(idx >= 0, d[np.clip(idx, 0, None), 2], np.nan))
+            held.append(np.where(idx >= 0, power[np.clip(idx, 0, None)], np.nan))
         held = np.array(held)
         valid = ~np.all(np.isnan(held), axis=0)
         with np.errstate(all="ignore"):
@@ -386,15 +392,15 @@ def plot_curves(report: dict, out: Path) -> Path | None:
         axes[0].fill_between(grid[valid], np.nanmin(held[:, valid], axis=0), np.nanmax(held[:, valid], axis=0),
                              color=colour, alpha=0.15)
         for d in data:
-            axes[1].plot(np.maximum(d[:, 0], 1.0), d[:, 2], color=colour, alpha=0.7, lw=1)
+            _, steps, power = curve_points(d, report["clock"])
+            axes[1].plot(np.maximum(steps, 1.0), power, "o-", color=colour, alpha=0.7, lw=1, ms=3)
         axes[1].plot([], [], color=colour, label=algo)
     base = report["baseline"].get(report["selection"])
     for ax in axes:
         if base:
-            n = base["scenarios"]
-            ax.axhline(base["return"] / n, color="k", ls="--", label=f"baseline on {report['selection']}")
+            ax.axhline(base["mean_power_kw"], color="k", ls="--", label=f"baseline on {report['selection']}")
         ax.grid(True, alpha=0.3)
-        ax.set_ylabel(f"mean return on the {report['selection']} suite")
+        ax.set_ylabel(f"mean electrical power on the {report['selection']} suite (kW)")
     axes[0].set_xlabel(f"{'wall-clock' if report['clock'] == 'wall' else 'CPU'} time (min, one core)")
     axes[0].set_title("against time: mean and range over seeds")
     axes[1].set_xscale("log")
