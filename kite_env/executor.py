@@ -19,15 +19,11 @@ an item runs: every executor gives the same results, bit for bit (an agent that 
 between episodes, like a random agent's generator, starts each episode from the state it was
 given in). ``progress(i)`` is called as item ``i`` completes.
 
-Bit for bit needs one more thing: the same machine code. numba compiles the kernels with fastmath
-flags, under which the code a process JIT-compiles for itself and the object code numba caches
-for the next process differ in the last bit now and then (which a chaotic flight amplifies). So
-no item is computed by a process that compiled a kernel: the first item runs alone in a
-throwaway process, and if that process had to compile anything (a cold cache: a fresh install, an
-edited source) its result is dropped and every item runs in processes started after it, which load
-the kernels it cached. The calling process never computes an item; to step through one in a
-debugger, call ``fn`` directly. On a multi-node Ray cluster each node compiles (and caches) for
-itself: equality with a local run also needs the same CPU and a warm cache on every node.
+Bit for bit needs nothing more: the kernels are compiled without fastmath flags, so a process
+that compiles them and one that loads them from numba's cache run the same arithmetic (a cold
+cache only costs each worker its compile), and this process computes the same bits too (to step
+through an item in a debugger, call ``fn`` directly). On a multi-node Ray cluster equality with a local run
+also needs the same CPU on every node.
 """
 
 from __future__ import annotations
@@ -40,7 +36,6 @@ from multiprocessing import get_context
 from typing import Any
 
 import cloudpickle
-from numba.core.registry import CPUDispatcher
 
 EXECUTORS = ("local", "serial", "ray")
 
@@ -64,28 +59,8 @@ def _run_in_worker(fn: Callable, item: Any):
     return _run(fn, _WORKER_BLOB, item, in_worker=True)
 
 
-def _compiled_here() -> int:
-    """Kernels this process compiled instead of loading them from numba's cache."""
-    return sum(sum(obj.stats.cache_misses.values()) for mod in list(sys.modules.values())
-               for obj in list(getattr(mod, "__dict__", {}).values()) if isinstance(obj, CPUDispatcher))
-
-
-def _warm_up(fn: Callable, blob: bytes, item: Any):
-    """Run one item in a throwaway process; its result, or None if that process compiled kernels."""
-    with ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=_init_worker,
-                             initargs=(blob,)) as pool:
-        result, compiled = pool.submit(_run_and_count, fn, item).result()
-    return None if compiled else (result,)
-
-
-def _run_and_count(fn: Callable, item: Any):
-    result = _run_in_worker(fn, item)
-    return result, _compiled_here()
-
-
 class ProcessExecutor:
-    """A pool of ``max_workers`` local processes (default: one per core), after a warm-up process
-    (see the module docstring)."""
+    """A pool of ``max_workers`` local processes (default: one per core)."""
 
     def __init__(self, max_workers: int | None = None):
         if max_workers is not None and int(max_workers) < 1:
@@ -97,19 +72,10 @@ class ProcessExecutor:
         if not items:
             return out
         blob = cloudpickle.dumps(shared)
-        first = _warm_up(fn, blob, items[0])
-        todo = list(range(len(items)))
-        if first is not None:
-            out[0] = first[0]
-            todo = todo[1:]
-            if progress is not None:
-                progress(0)
-        if not todo:
-            return out
-        workers = min(self.max_workers or os.cpu_count() or 1, len(todo))
+        workers = min(self.max_workers or os.cpu_count() or 1, len(items))
         with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker,
                                  initargs=(blob,)) as pool:
-            futures = {pool.submit(_run_in_worker, fn, items[i]): i for i in todo}
+            futures = {pool.submit(_run_in_worker, fn, items[i]): i for i in range(len(items))}
             for future in as_completed(futures):
                 i = futures[future]
                 out[i] = future.result()
@@ -119,7 +85,7 @@ class ProcessExecutor:
 
 
 class SerialExecutor(ProcessExecutor):
-    """One local process (after the warm-up), the items one after the other."""
+    """One local process, the items one after the other."""
 
     def __init__(self):
         super().__init__(max_workers=1)
@@ -140,7 +106,6 @@ class RayExecutor:
         if not items:
             return []
         blob = cloudpickle.dumps(shared)
-        _warm_up(fn, blob, items[0])             # the local cache, for a local instance's workers
         if not ray.is_initialized():
             ray.init(**{"include_dashboard": False, "log_to_driver": False, **self.init})
         task = ray.remote(_ray_task)

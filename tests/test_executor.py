@@ -1,6 +1,7 @@
 """Executors (kite_env.executor): a suite gives the same results, bit for bit, in this process, in
 local processes and on a local Ray instance."""
 
+import cloudpickle
 import pytest
 
 from agents import make_agent
@@ -26,12 +27,21 @@ def same(a: list[dict], b: list[dict]) -> bool:
     return len(a) == len(b) and all(x == y for x, y in zip(a, b, strict=True))
 
 
-def test_serial_and_local_processes_give_the_same_bits():
-    """Also from a cold numba cache (the warm-up process compiles, the workers load its code)."""
+class InThisProcess:
+    """The calling process as an executor (it compiled or loaded the kernels its own way)."""
+
+    def map(self, fn, shared, items, progress=None):
+        blob = cloudpickle.dumps(shared)
+        return [fn(cloudpickle.loads(blob), item) for item in items]
+
+
+def test_this_process_serial_and_local_processes_give_the_same_bits():
+    """Whether a process compiled the kernels or loaded them from numba's cache does not matter."""
     done = []
     serial = run_suite(baseline, SCENARIOS, executor="serial")
     local = run_suite(baseline, SCENARIOS, progress=lambda sc: done.append(sc["name"]))   # local processes
     assert same(serial, local) and sorted(done) == ["dg", "dg-slow", "ncsu"]
+    assert same(run_suite(baseline, SCENARIOS, executor=InThisProcess()), serial)
     assert [r["scenario"] for r in local] == ["dg", "ncsu", "dg-slow"]                 # in the suite's order
     assert len({r["mean_power_w"] for r in local}) == 3
 
