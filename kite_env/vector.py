@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -17,13 +18,18 @@ from kite_env.env import check_action, observation_space
 class TidalKiteVectorEnv(VectorEnv):
     """A native vector env of ``TidalKite-v0``: the same observations, rewards, infos and episode
     ends as N single envs seeded ``seed, seed + 1, ...`` (each kite draws its scenarios from its
-    own generator), stepped by the parallel kernel. All kites share one design; flows are per kite.
+    own generator), stepped in one call of the compiled kernel. All kites share one design; flows are
+per kite.
 
     Arguments: ``num_envs``; ``autoreset_mode``: ``NEXT_STEP`` (the default), ``SAME_STEP`` (with
     ``info["final_obs"]`` and ``info["final_info"]`` for the kites that ended) or ``DISABLED`` (the
     caller resets the kites that ended with ``reset(options={"reset_mask": mask})``; stepping one
     before raises ``gymnasium.error.ResetNeeded``); ``max_episode_steps`` (as ``gymnasium.make_vec``
-    passes it: ``episode_length_s`` in control periods); every keyword of
+    passes it: ``episode_length_s`` in control periods); ``num_threads`` (default 1): the numba
+    threads a step may use, at most numba's ``NUMBA_NUM_THREADS`` (one thread runs the serial
+    kernel; more run the parallel one from ``PARALLEL_FROM`` kites on, whose threads wait on one
+    another when another process holds a core, so more threads pay only on cores that are free;
+    the results are the same bits either way); every keyword of
     :class:`~kite_env.env.TidalKiteEnv`. ``reset(options={"reset_mask": mask, ...})`` resets the
     kites of the mask only; ``options["design"]`` (which persists) needs every kite reset.
     ``render()`` gives one frame per kite. Copies and pickles continue exactly as the original.
@@ -33,8 +39,10 @@ class TidalKiteVectorEnv(VectorEnv):
     PARALLEL_FROM = 8          # fewer kites than this: the serial kernel (thread start-up costs more)
 
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-                 render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs):
+                 render_mode: str | None = None, max_episode_steps: int | None = None, num_threads: int = 1,
+                 **kwargs):
         mode = _autoreset_mode(autoreset_mode)
+        self.num_threads = check_num_threads(num_threads)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.batch = KiteBatch(num_envs, **episode_length_kwargs(kwargs, max_episode_steps))
@@ -95,7 +103,15 @@ class TidalKiteVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded(f"autoreset_mode DISABLED: kites {np.flatnonzero(self._needs_reset).tolist()} "
                                         "ended; reset them with reset(options={'reset_mask': mask}) first")
         to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        b.step(a, parallel=self.num_envs >= self.PARALLEL_FROM)
+        if self.num_threads == 1 or self.num_envs < self.PARALLEL_FROM:
+            b.step(a, parallel=False)
+        else:
+            caller_threads = numba.get_num_threads()
+            numba.set_num_threads(self.num_threads)
+            try:
+                b.step(a, parallel=True)
+            finally:
+                numba.set_num_threads(caller_threads)
         rewards = b.rewards.copy()
         terminated = b.ends != _envcore.END_NONE
         truncated = b.truncs.copy()
@@ -143,6 +159,14 @@ class TidalKiteVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def check_num_threads(value) -> int:
+    """``value`` as a thread count in [1, NUMBA_NUM_THREADS], or a ``ValueError`` saying so."""
+    most = numba.config.NUMBA_NUM_THREADS
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= most:
+        raise ValueError(f"num_threads: an integer in [1, {most}] (numba's NUMBA_NUM_THREADS), got {value!r}")
+    return int(value)
 
 
 def _autoreset_mode(value) -> AutoresetMode:

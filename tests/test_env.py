@@ -3,6 +3,7 @@
 import warnings
 
 import gymnasium as gym
+import numba
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -93,15 +94,17 @@ def test_reset_options_can_swap_the_design():
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-@pytest.mark.parametrize("n", [1, 8])
-def test_vector_env_equals_single_envs(mode, n):
+@pytest.mark.parametrize("n, threads", [(1, 1), (8, 1), (8, 2)])
+def test_vector_env_equals_single_envs(mode, n, threads):
     """N single envs seeded s..s+N-1 and the vector env seeded s give identical results, through
-    terminations and autoresets."""
+    terminations and autoresets, with the serial kernel and with the parallel one."""
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"NUMBA_NUM_THREADS={numba.config.NUMBA_NUM_THREADS}: no parallel kernel")
     steps = 400
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (steps, n)).astype(np.float32)
     kwargs = {"episode_length_s": 12.0}                      # truncations within the run
-    vec = TidalKiteVectorEnv(num_envs=n, autoreset_mode=mode, **kwargs)
+    vec = TidalKiteVectorEnv(num_envs=n, autoreset_mode=mode, num_threads=threads, **kwargs)
     singles = [TidalKiteEnv(**kwargs) for _ in range(n)]
     vobs, vinfo = vec.reset(seed=100)
     sobs = [e.reset(seed=100 + i)[0] for i, e in enumerate(singles)]
@@ -127,6 +130,22 @@ def test_vector_env_equals_single_envs(mode, n):
             pending[i] = t or tr
             ended += t or tr
     assert ended >= n                                          # every kite went through a reset
+
+
+def test_num_threads_is_checked_and_leaves_the_callers_threads_alone():
+    most = numba.config.NUMBA_NUM_THREADS
+    for bad in (0, most + 1, 1.5, None, True):
+        with pytest.raises(ValueError, match=rf"num_threads: an integer in \[1, {most}\]"):
+            TidalKiteVectorEnv(num_envs=8, num_threads=bad)
+    vec = gym.make_vec("TidalKite-v0", num_envs=8, num_threads=most)
+    assert vec.unwrapped.num_threads == most
+    vec.reset(seed=0)
+    numba.set_num_threads(1)
+    try:
+        vec.step(np.zeros((8, 1), np.float32))
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(most)
 
 
 def test_make_vec_uses_the_native_vector_env():
