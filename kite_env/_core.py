@@ -27,13 +27,15 @@ from numba import njit, prange
 from kite_env import contact
 from kite_env.flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
-from kite_env.hydro import rudder_angle_of_attack_t, surface_eval_t
+from kite_env.hydro import BASIS_SLOTS, rudder_angle_of_attack_t, surface_eval_t
 from kite_env.rotor import design_point, induction_for_power_t
 from kite_env.tether import drag_integral_t
+from kite_env.turbulence import SCRATCH_SIZE
 
 # no fastmath flags: with them LLVM rounds a kernel differently when it compiles it in this process
 # and when it loads it from the cache (inlining decides where it contracts and reassociates), so
-# results would depend on whether the cache was warm (see _cache and tests/test_determinism.py)
+# results would depend on whether the cache was warm (see _cache and tests/test_determinism.py);
+# where vectorising needs a sum reordered, kite_env._simd says so explicitly
 _JIT = {"cache": True, "nogil": True}
 
 # --- design parameter layout -------------------------------------------------------------------
@@ -88,12 +90,14 @@ A_SIZE = 71
 LOAD_SOURCES = {"hydro": A_HYDRO, "tether": A_TETHER, "gravity": A_GRAV, "buoyancy": A_BUOY,
                 "turbine": A_TURB, "damping": A_DAMP, "contact": A_CONTACT}
 
-# per-kite scratch of one RK4 step: k1..k4, the stage state, then the surface's scratch
+# per-kite scratch of one RK4 step: k1..k4, the stage state, then the right-hand side's scratch:
+# the flow's (turbulence) and the response surface's
 W_RK4 = 5 * 13
+S_SURFACE = SCRATCH_SIZE          # offset of the surface's scratch in the right-hand side's
 
 
 def work_size(n_terms: int) -> int:
-    return W_RK4 + 20 + n_terms
+    return W_RK4 + S_SURFACE + BASIS_SLOTS + n_terms
 
 
 # --- force blocks (DESIGN.md 5): small kernels that numba inlines into the right-hand side --------
@@ -146,8 +150,14 @@ def hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta, scratch):
                                           prm[P_RRUD], prm[P_RRUD + 1], prm[P_RRUD + 2])
     c0, c1, c2, c3, c4, c5, clamped = surface_eval_t(hcoef, hshape, henv, hspan, alpha, beta, speed, w[2], rud_in,
                                                        scratch)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    cb = math.sqrt(1.0 - sb * sb)
+    # the angles' cosines and sines from the components: cos(alpha) = ur / |(ur, wr)|, cos(beta) =
+    # |(ur, wr)| / speed (no library calls)
+    in_plane = math.sqrt(ur * ur + wr * wr)
+    if in_plane > 0.0:
+        ca, sa = ur / in_plane, wr / in_plane
+    else:
+        ca, sa = 1.0, 0.0
+    cb = in_plane / speed
     qs = 0.5 * prm[P_RHO] * speed * speed * prm[P_S]
     # C_wb [-CD, CSF, -CL]
     force = (qs * (-ca * cb * c0 - ca * sb * c2 + sa * c1),
@@ -320,7 +330,8 @@ def seabed_contact_loads(prm, x, rot):
 
 @njit(**_JIT)
 def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xdot, aux, want_aux, scratch):
-    """State derivative ``xdot`` (13) at ``(t, x)`` with rudder ``delta`` (rad); loads into ``aux``."""
+    """State derivative ``xdot`` (13) at ``(t, x)`` with rudder ``delta`` (rad); loads into ``aux``;
+    ``scratch`` is ``work[W_RK4:]``."""
     v = (x[0], x[1], x[2])
     pos = (x[3], x[4], x[5])
     w = (x[6], x[7], x[8])
@@ -331,7 +342,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
     # flow at the kite in body axes, its rate along the path seen from the rotating body, the
     # apparent flow
     vn, ve, vd, an, ae, ad = flow_eval_t(t, pos[0], pos[1], pos[2], p_dot[0], p_dot[1], p_dot[2], row, modes,
-                                         sv, st, sh)
+                                         sv, st, sh, scratch)
     c_b = ned_to_body(rot, (vn, ve, vd))
     a_b = ned_to_body(rot, (an, ae, ad))
     wc = cross(w, c_b)
@@ -340,7 +351,7 @@ def rhs(t, x, delta, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, xd
     speed = math.sqrt(v_r[0] * v_r[0] + v_r[1] * v_r[1] + v_r[2] * v_r[2])
 
     f_h, m_h, alpha, beta, coef, clamped, rud_in = hydrodynamic_loads(prm, hcoef, hshape, henv, hspan, v_r, w, delta,
-                                                                      scratch)
+                                                                      scratch[S_SURFACE:])
     dmx, dmy = damping_moments(prm, speed, w)
     down_b = (rot[6], rot[7], rot[8])
     f_g = gravity_force(prm, down_b)
@@ -437,10 +448,11 @@ def rk4_substep(t, x, delta, h, prm, hcoef, hshape, henv, hspan, row, modes, sv,
 
 
 @njit(**_JIT)
-def apparent_speed_t(t, x, row, modes, sv, st, sh):
+def apparent_speed_t(t, x, row, modes, sv, st, sh, scratch):
+    """The apparent flow speed at ``(t, x)``; ``scratch`` as :func:`rhs`'s."""
     qn = math.sqrt(x[9] * x[9] + x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_t(x[9] / qn, x[10] / qn, x[11] / qn, x[12] / qn)
-    vn, ve, vd, _, _, _ = flow_eval_t(t, x[3], x[4], x[5], 0.0, 0.0, 0.0, row, modes, sv, st, sh)
+    vn, ve, vd, _, _, _ = flow_eval_t(t, x[3], x[4], x[5], 0.0, 0.0, 0.0, row, modes, sv, st, sh, scratch)
     ur = x[0] - (r00 * vn + r10 * ve + r20 * vd)
     vr = x[1] - (r01 * vn + r11 * ve + r21 * vd)
     wr = x[2] - (r02 * vn + r12 * ve + r22 * vd)
@@ -460,7 +472,7 @@ def substeps_t(dt, speed, prm):
 
 @njit(**_JIT)
 def plant_step_one(t, x, delta, dt, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux):
-    nsub = substeps_t(dt, apparent_speed_t(t, x, row, modes, sv, st, sh), prm)
+    nsub = substeps_t(dt, apparent_speed_t(t, x, row, modes, sv, st, sh, work[W_RK4:]), prm)
     h = dt / nsub
     for s in range(nsub):
         rk4_substep(t + s * h, x, delta, h, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux, False)
@@ -480,8 +492,9 @@ def actuator_t(delta, cmd, h, prm):
 @njit(**_JIT)
 def actuated_step_one(t, x, delta, cmd, dt, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh, work, aux,
                       k1_ready):
-    return actuated_step_at(t, x, delta, cmd, dt, apparent_speed_t(t, x, row, modes, sv, st, sh), prm, hcoef,
-                            hshape, henv, hspan, row, modes, sv, st, sh, work, aux, k1_ready)
+    speed = apparent_speed_t(t, x, row, modes, sv, st, sh, work[W_RK4:])
+    return actuated_step_at(t, x, delta, cmd, dt, speed, prm, hcoef, hshape, henv, hspan, row, modes, sv, st, sh,
+                            work, aux, k1_ready)
 
 
 @njit(**_JIT)

@@ -232,7 +232,7 @@ class KiteBatch:
         self.kites[:, _envcore.KS_X + 9] = 1.0
         self.rows = np.zeros((n, FLOW_ROW_SIZE))
         self.modes = np.zeros((n, MODE_ROWS, N_MODES))
-        self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[1])))
+        self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[0])))
         self.aux = np.zeros((n, _core.A_SIZE))
         self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
         self.info_buf = np.zeros((n, _envcore.I_SIZE))

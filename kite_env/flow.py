@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_array, check_number
-from kite_env.turbulence import draw_modes, empty_modes, mode_sum_t
+from kite_env.turbulence import SCRATCH_SIZE, draw_modes, empty_modes, mode_sum_t
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -245,9 +245,10 @@ def advection_t(t, z, row, site_v, site_t, site_h):
 
 
 @njit(**_JIT)
-def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h):
+def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h, scratch):
     """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
-    path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``.
+    path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``;
+    ``scratch`` holds at least :data:`kite_env.turbulence.SCRATCH_SIZE` floats.
 
     Returns ``(vn, ve, vd, an, ae, ad)``.
     """
@@ -263,7 +264,7 @@ def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, 
         xn, xe, xn_h, xe_h = _advection(t, h, shear, dshear, row, site_v, site_t, site_h)
         # the frozen coordinates and their rate along the path: p_dot - U - X_h h_dot
         gn, ge, gd, hn, he, hd = mode_sum_t(modes, pn - xn, pe - xe, pd, vel_n - vn - xn_h * hdot,
-                                            vel_e - ve - xe_h * hdot, vel_d)
+                                            vel_e - ve - xe_h * hdot, vel_d, scratch)
         # anisotropy along the local mean direction (longitudinal, lateral to its right, down)
         ecd = ec_t + ec_h * hdot
         esd = es_t + es_h * hdot
@@ -444,7 +445,8 @@ class TidalFlow:
     def _eval(self, t, p_ned, p_dot_ned):
         p = np.asarray(p_ned, dtype=float)
         v = np.asarray(p_dot_ned, dtype=float)
-        return flow_eval_t(float(t), p[0], p[1], p[2], v[0], v[1], v[2], *self.arrays())
+        return flow_eval_t(float(t), p[0], p[1], p[2], v[0], v[1], v[2], *self.arrays(),
+                           np.empty(SCRATCH_SIZE))
 
     def velocity(self, t: float, p_ned) -> np.ndarray:
         """Flow velocity (NED, m/s) at time ``t`` (s) and NED position ``p_ned`` (m)."""

@@ -41,6 +41,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from kite_env._simd import LANES, weighted_rows
+
 COEFFICIENTS = ("CD", "CL", "CSF", "Croll", "Cpitch", "Cyaw")
 CONDITIONS = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_rad_s", "rudder_rad")
 FIT_VARIABLES = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_hat", "rudder_rad")
@@ -57,7 +59,7 @@ ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o abo
 MAX_ALPHA_SEGMENTS = 20       # B-spline of o - 2 segments (at most this many)
 BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (_core.work_size's 20)
 
-_JIT = {"cache": True, "nogil": True}      # no fastmath: see _core._JIT
+_JIT = {"cache": True, "nogil": True}
 
 
 # --- tables ------------------------------------------------------------------------------------
@@ -466,7 +468,9 @@ def select_orders(basis: _FitBasis, y: np.ndarray, odd: bool | None, start_order
 
 @dataclass(frozen=True)
 class ResponseSurface:
-    """A fitted surface: ``coef (n_terms, 6)`` over the dense tensor basis of ``shape``."""
+    """A fitted surface: ``coef (6, n_terms)`` over the dense tensor basis of ``shape``; ``rows
+    (n_terms, LANES)`` holds the same coefficients a term to a row with two zero lanes, the layout
+    the compiled evaluation reads (:func:`surface_eval_t`)."""
 
     envelope: np.ndarray          # (5, 2) low/high of each fit variable
     shape: tuple[int, ...]        # dense tensor shape, orders + 1
@@ -493,10 +497,13 @@ class ResponseSurface:
             raise ValueError(f"hydro.shape: five extents (orders + 1), alpha's in [1, {MAX_ALPHA_SEGMENTS + 3}] "
                              f"(above {ALPHA_LEGENDRE + 1} a cubic spline), the others in [1, {MAX_ORDER + 1}], "
                              f"with at most {BASIS_SLOTS} basis values (a spline alpha counts 4); got {self.shape}")
-        env.setflags(write=False)
-        coef.setflags(write=False)
+        rows = np.zeros((coef.shape[1], LANES))
+        rows[:, :6] = coef.T
+        for a in (env, coef, rows):
+            a.setflags(write=False)
         object.__setattr__(self, "envelope", env)
         object.__setattr__(self, "coef", coef)
+        object.__setattr__(self, "rows", rows)
 
     def coefficients(self, alpha, beta, speed, yaw_rate, rudder, return_clamped: bool = False):
         """``[CD, CL, CSF, Croll, Cpitch, Cyaw]`` along the last axis; inputs broadcast.
@@ -507,7 +514,7 @@ class ResponseSurface:
                                               for x in (alpha, beta, speed, yaw_rate, rudder)))
         out = np.empty(a.shape + (6,))
         clamped = np.empty(a.shape, dtype=np.bool_)
-        _surface_eval_many(self.coef, np.array(self.shape, dtype=np.int64), self.envelope, self.span_m,
+        _surface_eval_many(self.rows, np.array(self.shape, dtype=np.int64), self.envelope, self.span_m,
                            a.ravel(), b.ravel(), v.ravel(), r.ravel(), d.ravel(),
                            out.reshape(-1, 6), clamped.reshape(-1))
         return (out, clamped) if return_clamped else out
@@ -754,15 +761,16 @@ def _scale(x, lo, hi):
 
 
 @njit(**_JIT)
-def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
+def surface_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients and an envelope-clamp flag; a pure function of arrays.
 
-    ``coef`` is ``(6, prod(shape))``; ``scratch`` holds at least ``BASIS_SLOTS + prod(shape)``
-    floats. The basis values of the five scaled inputs (Legendre polynomials by their recurrence;
-    for a spline alpha, ``shape[0] > 4``, its four non-zero B-splines, whose coefficients are
-    contiguous from the segment's first spline on) go to the first ``BASIS_SLOTS`` floats, are
-    multiplied out once into the weights of the first four inputs, shared by all six coefficients,
-    and each weight then meets the six coefficients' contiguous runs over the fifth input.
+    ``rows`` is :attr:`ResponseSurface.rows`, ``(prod(shape), LANES)``: a term's six coefficients
+    side by side; ``scratch`` holds at least ``BASIS_SLOTS + prod(shape)`` floats. The basis values
+    of the five scaled inputs (Legendre polynomials by their recurrence; for a spline alpha,
+    ``shape[0] > 4``, its four non-zero B-splines, whose coefficients are contiguous from the
+    segment's first spline on) go to the first ``BASIS_SLOTS`` floats, are multiplied out once into
+    the weights of the first four inputs, and each weight meets the rows of its run over the fifth
+    input, all six coefficients at once in the lanes of a vector (:func:`kite_env._simd.weighted_rows`).
     """
     v_safe = max(speed, 1e-6)
     clamped = False
@@ -819,33 +827,15 @@ def surface_eval_t(coef, shape, envelope, span_m, alpha, beta, speed, yaw_rate, 
                 for o in range(n3):
                     scratch[n] = w2 * scratch[o3 + o]
                     n += 1
-    y0 = y1 = y2 = y3 = y4 = y5 = 0.0
-    for q in range(BASIS_SLOTS, n):
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for u in range(n4):
-            lu = scratch[o4 + u]
-            a0 += coef[0, t + u] * lu
-            a1 += coef[1, t + u] * lu
-            a2 += coef[2, t + u] * lu
-            a3 += coef[3, t + u] * lu
-            a4 += coef[4, t + u] * lu
-            a5 += coef[5, t + u] * lu
-        t += n4
-        w = scratch[q]
-        y0 += a0 * w
-        y1 += a1 * w
-        y2 += a2 * w
-        y3 += a3 * w
-        y4 += a4 * w
-        y5 += a5 * w
+    y0, y1, y2, y3, y4, y5 = weighted_rows(rows, t, scratch, BASIS_SLOTS, n, scratch, o4, n4)
     return y0, y1, y2, y3, y4, y5, clamped
 
 
 @njit(**_JIT)
-def _surface_eval_many(coef, shape, envelope, span_m, a, b, v, r, d, out, clamped):
-    scratch = np.empty(BASIS_SLOTS + coef.shape[1])
+def _surface_eval_many(rows, shape, envelope, span_m, a, b, v, r, d, out, clamped):
+    scratch = np.empty(BASIS_SLOTS + rows.shape[0])
     for i in range(a.shape[0]):
-        y0, y1, y2, y3, y4, y5, c = surface_eval_t(coef, shape, envelope, span_m, a[i], b[i], v[i], r[i], d[i],
+        y0, y1, y2, y3, y4, y5, c = surface_eval_t(rows, shape, envelope, span_m, a[i], b[i], v[i], r[i], d[i],
                                                    scratch)
         out[i, 0] = y0
         out[i, 1] = y1

@@ -74,7 +74,7 @@ class KitePlant:
             raise ValueError(f"forces: unknown sources {sorted(unknown)}; allowed: {list(FORCE_SOURCES)}")
         self.forces = forces
         hyd = self.design.hydro
-        self.hydro_arrays = (hyd.coef, np.array(hyd.shape, dtype=np.int64), hyd.envelope, float(hyd.span_m))
+        self.hydro_arrays = (hyd.rows, np.array(hyd.shape, dtype=np.int64), hyd.envelope, float(hyd.span_m))
         scale = float(substep_scale)
         if not (0.0 < scale <= 1.0):
             raise ValueError(f"substep_scale: {substep_scale!r} is outside the allowed range (0, 1]")
@@ -89,7 +89,7 @@ class KitePlant:
                 raise ValueError(f"max_substep_s: must be in (0, inf), got {max_substep_s!r}")
         self.prm = _core.pack_parameters(self.design, forces, self.max_substep_s, self.rate_per_speed,
                                          scale * self.STABILITY_MARGIN)
-        self._work = np.zeros(_core.work_size(hyd.coef.shape[1]))
+        self._work = np.zeros(_core.work_size(hyd.rows.shape[0]))
         self._aux = np.zeros(_core.A_SIZE)
 
     # --- properties ---------------------------------------------------------------------------
@@ -142,7 +142,7 @@ class KitePlant:
 
     def substeps(self, t: float, x, dt: float) -> int:
         """The RK4 substeps a step of ``dt`` from state ``x`` at time ``t`` takes."""
-        speed = _core.apparent_speed_t(float(t), check_state(x), *self.flow_arrays)
+        speed = _core.apparent_speed_t(float(t), check_state(x), *self.flow_arrays, self._work[_core.W_RK4:])
         return int(_core.substeps_t(float(dt), speed, self.prm))
 
     # --- dynamics -----------------------------------------------------------------------------

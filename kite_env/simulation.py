@@ -136,7 +136,7 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
     breaking = plant.design.tether.breaking_load_n
     counts: dict[str, int] = {}
     events: list[dict] = []
-    scratch = np.zeros(_core.work_size(plant.hydro_arrays[0].shape[1]))
+    scratch = np.zeros(_core.work_size(plant.hydro_arrays[0].shape[0]))
     xdot = np.empty(13)
     delta = float(rudder0_rad)
     last = n

@@ -22,7 +22,7 @@ How the modes are drawn (one fixed-size set per flow, from the flow's seeded gen
   ``sum_n a_n a_n^T / 2``, is exactly the identity: the realised intensity is the requested one
   in every direction, not only on average over seeds.
 
-Evaluation (:func:`mode_sum_t`) costs about 2 ns per mode: the sine and cosine come from a
+Evaluation (:func:`mode_sum_t`) costs about 3 ns per mode: the sine and cosine come from a
 polynomial on the half angle (absolute error under 1e-13) that the compiler vectorises, where
 the library's scalar calls take about 12 ns per mode.
 """
@@ -34,9 +34,12 @@ import math
 import numpy as np
 from numba import njit
 
+from kite_env._simd import dot, fma
+
 N_MODES = 64
 MODE_ROWS = 7                      # k_north, k_east, k_down (rad/m), phase (rad), a_north, a_east, a_down
 Y_LO, Y_HI = 0.1, 16.0             # the kept band of k / k_e
+
 
 
 def energy_spectrum_shape(y):
@@ -99,38 +102,54 @@ def empty_modes() -> np.ndarray:
 
 
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
+SCRATCH_SIZE = 2 * N_MODES          # floats of scratch :func:`mode_sum_t` needs
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _sincos(theta):
     """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
-    17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]), then doubled."""
+    17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]) by Horner's rule in fused
+    multiply-adds, then doubled."""
     h = 0.5 * (theta - 2.0 * math.pi * math.floor(theta * _INV_TWO_PI + 0.5))
     h2 = h * h
-    s = h * (1.0 + h2 * (-1.6666666666666666e-01 + h2 * (8.3333333333333332e-03 + h2 * (
-        -1.9841269841269841e-04 + h2 * (2.7557319223985893e-06 + h2 * (-2.5052108385441720e-08 + h2 * (
-            1.6059043836821613e-10 + h2 * (-7.6471637318198164e-13 + h2 * 2.8114572543455206e-15))))))))
-    c = 1.0 + h2 * (-0.5 + h2 * (4.1666666666666664e-02 + h2 * (-1.3888888888888889e-03 + h2 * (
-        2.4801587301587302e-05 + h2 * (-2.7557319223985888e-07 + h2 * (2.0876756987868100e-09 + h2 * (
-            -1.1470745597729725e-11 + h2 * (4.7794773323873853e-14 - h2 * 1.5619206968586225e-16))))))))
+    s = fma(h2, 2.8114572543455206e-15, -7.6471637318198164e-13)
+    s = fma(h2, s, 1.6059043836821613e-10)
+    s = fma(h2, s, -2.5052108385441720e-08)
+    s = fma(h2, s, 2.7557319223985893e-06)
+    s = fma(h2, s, -1.9841269841269841e-04)
+    s = fma(h2, s, 8.3333333333333332e-03)
+    s = fma(h2, s, -1.6666666666666666e-01)
+    s = h * fma(h2, s, 1.0)
+    c = fma(h2, -1.5619206968586225e-16, 4.7794773323873853e-14)
+    c = fma(h2, c, -1.1470745597729725e-11)
+    c = fma(h2, c, 2.0876756987868100e-09)
+    c = fma(h2, c, -2.7557319223985888e-07)
+    c = fma(h2, c, 2.4801587301587302e-05)
+    c = fma(h2, c, -1.3888888888888889e-03)
+    c = fma(h2, c, 4.1666666666666664e-02)
+    c = fma(h2, c, -0.5)
+    c = fma(h2, c, 1.0)
     return c * c - s * s, 2.0 * s * c
 
 
 @njit(cache=True, nogil=True)
-def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d):
-    """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s).
+def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
+    """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s);
+    ``scratch`` holds at least :data:`SCRATCH_SIZE` floats.
+
+    Two passes: each mode's cosine and rate into ``scratch`` (independent iterations, which the
+    compiler vectorises), then the sums over the modes (:func:`kite_env._simd.dot`).
 
     Returns ``(g_n, g_e, g_d, gdot_n, gdot_e, gdot_d)``.
     """
-    gn = ge = gd = hn = he = hd = 0.0
-    for i in range(modes.shape[1]):
-        kn, ke, kd = modes[0, i], modes[1, i], modes[2, i]
-        c, s = _sincos(kn * xi_n + ke * xi_e + kd * xi_d + modes[3, i])
-        s *= kn * w_n + ke * w_e + kd * w_d
-        gn += modes[4, i] * c
-        ge += modes[5, i] * c
-        gd += modes[6, i] * c
-        hn -= modes[4, i] * s
-        he -= modes[5, i] * s
-        hd -= modes[6, i] * s
-    return gn, ge, gd, hn, he, hd
+    n = modes.shape[1]
+    cosines = scratch[:n]
+    rates = scratch[n:2 * n]
+    kn, ke, kd, phase = modes[0], modes[1], modes[2], modes[3]
+    for i in range(n):
+        c, s = _sincos(kn[i] * xi_n + ke[i] * xi_e + kd[i] * xi_d + phase[i])
+        cosines[i] = c
+        rates[i] = s * (kn[i] * w_n + ke[i] * w_e + kd[i] * w_d)
+    an, ae, ad = modes[4], modes[5], modes[6]
+    return (dot(an, cosines), dot(ae, cosines), dot(ad, cosines),
+            -dot(an, rates), -dot(ae, rates), -dot(ad, rates))

@@ -56,7 +56,7 @@ def configuration(design: str, flow_kwargs: dict, calls: int):
     flow_arrays = tuple(plant.flow_arrays)
     xdot = np.empty(13)
     aux = np.zeros(_core.A_SIZE)
-    scratch = np.zeros(_core.work_size(hydro[0].shape[1]))[_core.W_RK4:]
+    scratch = np.zeros(_core.work_size(hydro[0].shape[0]))[_core.W_RK4:]
 
     def run() -> float:
         t = time.process_time()

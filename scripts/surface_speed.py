@@ -46,7 +46,7 @@ def cases(design, surface: ResponseSurface, states: np.ndarray, rng) -> dict:
     shape = np.array(surface.shape, dtype=np.int64)
 
     def eval_surface():
-        _surface_eval_many(surface.coef, shape, env, surface.span_m, *pts, out, clamped)
+        _surface_eval_many(surface.rows, shape, env, surface.span_m, *pts, out, clamped)
 
     plant = KitePlant(design.replace(hydro=surface), TidalFlow(speed=1.6, turbulence_intensity=0.05, seed=1,
                                                                 water_depth_m=1.2 * design.sphere_radius_m))
@@ -56,7 +56,7 @@ def cases(design, surface: ResponseSurface, states: np.ndarray, rng) -> dict:
     knot_rows = np.repeat(knots[None], n, axis=0)
     xdot = np.empty((n, 13))
     aux = np.empty((n, _core.A_SIZE))
-    work = np.zeros((n, _core.work_size(surface.coef.shape[1])))
+    work = np.zeros((n, _core.work_size(surface.rows.shape[0])))
     t = np.zeros(n)
     delta = np.zeros(n)
 

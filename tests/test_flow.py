@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kite_env.flow import SiteTable, TidalFlow, flow_eval_t
-from kite_env.turbulence import KE_TIMES_L, N_MODES, energy_spectrum_shape
+from kite_env.turbulence import KE_TIMES_L, N_MODES, SCRATCH_SIZE, energy_spectrum_shape
 
 
 def at_height(h):
@@ -216,10 +216,11 @@ def test_analytic_rates_match_finite_differences(case):
     (``p_dot = 0``) and along each axis (unit ``p_dot``, minus the time part)."""
     flow = TidalFlow(**RATE_FLOWS[case])
     arrays = flow.arrays()
+    scratch = np.empty(SCRATCH_SIZE)
     eps = 1e-5
 
     def v(t, p):
-        return np.array(flow_eval_t(t, p[0], p[1], p[2], 0.0, 0.0, 0.0, *arrays)[:3])
+        return np.array(flow_eval_t(t, p[0], p[1], p[2], 0.0, 0.0, 0.0, *arrays, scratch)[:3])
 
     for t, p in RATE_POINTS:
         p = np.array(p)

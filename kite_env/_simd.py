@@ -1,0 +1,136 @@
+"""Arithmetic the compiler may not choose for itself: fused multiply-adds and explicit vectors.
+
+The core is compiled without fastmath flags, so LLVM keeps every operation and its order as
+written and the same source rounds the same way whether numba compiled it in this process or
+loaded it from its cache (with ``contract`` or ``reassoc`` it decided per inlining context, and
+the two differed in the last bit). Without them it may neither fuse a multiply and an add nor
+reorder a sum, so the two places where that speed matters say it explicitly:
+
+* :func:`fma`, ``a b + c`` rounded once (IEEE 754 fusedMultiplyAdd: the same bits on every CPU;
+  one instruction where the CPU has FMA);
+* :func:`weighted_rows`, the response surface's contraction as vectors of :data:`LANES` lanes,
+  one lane per coefficient, each lane summed in the order the scalar loop would sum it.
+"""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+LANES = 8             # a coefficient row: the six coefficients and two zeros (one AVX-512 vector)
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a * b + c`` with a single rounding."""
+    if not all(isinstance(x, types.Float) for x in (a, b, c)):
+        return None
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return sig, codegen
+
+
+def _vector_fma(builder, a, b, c):
+    fnty = ir.FunctionType(a.type, [a.type] * 3)
+    fn = cgutils.get_or_insert_function(builder.module, fnty, f"llvm.fma.v{a.type.count}f64")
+    return builder.call(fn, [a, b, c])
+
+
+def _splat(builder, x, vec):
+    i32 = ir.IntType(32)
+    undef = ir.Constant(vec, ir.Undefined)
+    one = builder.insert_element(undef, x, ir.Constant(i32, 0))
+    return builder.shuffle_vector(one, undef, ir.Constant(ir.VectorType(i32, vec.count), [0] * vec.count))
+
+
+def _is_c_array(a, ndim):
+    return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == ndim and a.layout == "C"
+
+
+@intrinsic
+def weighted_rows(typingctx, rows, t0, weights, q0, q1, basis, u0, n4):
+    """``sum_q weights[q] (sum_u basis[u0 + u] rows[t0 + (q - q0) n4 + u, :])`` over ``q0 <= q < q1``
+    and ``u < n4``, for a C-contiguous ``rows (n, LANES)``: its first six lanes, as a 6-tuple.
+
+    Each lane is the scalar two-level sum, in order, with fused multiply-adds.
+    """
+    if not (_is_c_array(rows, 2) and _is_c_array(weights, 1) and _is_c_array(basis, 1)):
+        return None
+    sig = types.UniTuple(types.float64, 6)(rows, types.intp, weights, types.intp, types.intp, basis, types.intp,
+                                           types.intp)
+
+    def codegen(context, builder, signature, args):
+        row_arr = context.make_array(signature.args[0])(context, builder, args[0])
+        w_arr = context.make_array(signature.args[2])(context, builder, args[2])
+        b_arr = context.make_array(signature.args[5])(context, builder, args[5])
+        _, t_start, _, q_start, q_stop, _, u_start, n_inner = args
+        vec = ir.VectorType(ir.DoubleType(), LANES)
+        zero = ir.Constant(vec, [0.0] * LANES)
+        one = ir.Constant(t_start.type, 1)
+        row_ptr = builder.bitcast(row_arr.data, vec.as_pointer())
+        total = cgutils.alloca_once_value(builder, zero)
+        inner = cgutils.alloca_once_value(builder, zero)
+        t = cgutils.alloca_once_value(builder, t_start)
+        with cgutils.for_range_slice(builder, q_start, q_stop, one, inc=True) as (q, _):
+            builder.store(zero, inner)
+            with cgutils.for_range(builder, n_inner) as loop:
+                b = builder.load(builder.gep(b_arr.data, [builder.add(u_start, loop.index)]))
+                ti = builder.load(t)
+                row = builder.load(builder.gep(row_ptr, [ti]), align=8)
+                builder.store(_vector_fma(builder, row, _splat(builder, b, vec), builder.load(inner)), inner)
+                builder.store(builder.add(ti, one), t)
+            w = _splat(builder, builder.load(builder.gep(w_arr.data, [q])), vec)
+            builder.store(_vector_fma(builder, builder.load(inner), w, builder.load(total)), total)
+        y = builder.load(total)
+        lanes = [builder.extract_element(y, ir.Constant(ir.IntType(32), i)) for i in range(6)]
+        return context.make_tuple(builder, signature.return_type, lanes)
+
+    return sig, codegen
+
+
+DOT_LANES = 4         # partial sums of :func:`dot` (one AVX2 vector)
+
+
+@intrinsic
+def dot(typingctx, a, b):
+    """``sum_i a[i] b[i]`` over ``len(a)`` (``b`` at least as long), C-contiguous float64 arrays:
+    ``DOT_LANES`` partial sums, lane ``l`` over ``i = l (mod DOT_LANES)`` in order with fused
+    multiply-adds, added pairwise ``(l0 + l1) + (l2 + l3)``; then the tail past the last whole
+    group of lanes, in order."""
+    if not (_is_c_array(a, 1) and _is_c_array(b, 1)):
+        return None
+    sig = types.float64(a, b)
+
+    def codegen(context, builder, signature, args):
+        a_arr = context.make_array(signature.args[0])(context, builder, args[0])
+        b_arr = context.make_array(signature.args[1])(context, builder, args[1])
+        n = builder.extract_value(a_arr.shape, 0)
+        vec = ir.VectorType(ir.DoubleType(), DOT_LANES)
+        zero = ir.Constant(vec, [0.0] * DOT_LANES)
+        lanes = ir.Constant(n.type, DOT_LANES)
+        a_vec = builder.bitcast(a_arr.data, vec.as_pointer())
+        b_vec = builder.bitcast(b_arr.data, vec.as_pointer())
+        acc = cgutils.alloca_once_value(builder, zero)
+        groups = builder.sdiv(n, lanes)
+        with cgutils.for_range(builder, groups) as loop:
+            x = builder.load(builder.gep(a_vec, [loop.index]), align=8)
+            y = builder.load(builder.gep(b_vec, [loop.index]), align=8)
+            builder.store(_vector_fma(builder, x, y, builder.load(acc)), acc)
+        v = builder.load(acc)
+        i32 = ir.IntType(32)
+        lane = [builder.extract_element(v, ir.Constant(i32, k)) for k in range(DOT_LANES)]
+        total = cgutils.alloca_once_value(builder, builder.fadd(builder.fadd(lane[0], lane[1]),
+                                                                builder.fadd(lane[2], lane[3])))
+        with cgutils.for_range_slice(builder, builder.mul(groups, lanes), n, ir.Constant(n.type, 1),
+                                     inc=True) as (i, _):
+            x = builder.load(builder.gep(a_arr.data, [i]))
+            y = builder.load(builder.gep(b_arr.data, [i]))
+            builder.store(builder.fma(x, y, builder.load(total)), total)
+        return builder.load(total)
+
+    return sig, codegen
