@@ -355,19 +355,26 @@ class KiteBatch:
         return out
 
     def infos(self) -> dict[str, np.ndarray]:
-        """The infos of all kites as arrays, with gymnasium's ``_key`` masks."""
-        out = {k: self.info_buf[:, j].copy() for j, k in enumerate(_envcore.INFO_KEYS)}
-        out["hydro_envelope_exceeded"] = self.info_buf[:, _envcore.I_CLAMPED] != 0.0
-        out.update({k: self.info_buf[:, _envcore.I_REWARD + j].copy() for j, k in enumerate(_envcore.REWARD_KEYS)})
-        out["power_reference_w"] = self.info_buf[:, _envcore.I_POWER_REF].copy()
-        out["termination_reason"] = np.array(_envcore.END_REASONS, dtype=object)[self.ends]
-        out["truncation_reason"] = np.where(self.truncs & (self.ends == _envcore.END_NONE),
-                                            _envcore.TRUNCATION_REASON, "").astype(object)
-        mask = np.ones(self.n, dtype=np.bool_)
-        return {**out, **{f"_{k}": mask for k in out}}
+        """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
+        copy of the rows the kernel wrote (no array is shared with the batch)."""
+        columns = self.info_buf.T.copy()               # a key's values contiguous
+        out = dict(zip(_envcore.INFO_KEYS, columns, strict=False))
+        out["hydro_envelope_exceeded"] = columns[_envcore.I_CLAMPED] != 0.0
+        out.update(zip(_envcore.REWARD_KEYS, columns[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
+        out["power_reference_w"] = columns[_envcore.I_POWER_REF]
+        out["termination_reason"] = _END_REASONS[self.ends]
+        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == _envcore.END_NONE)).astype(np.intp)]
+        out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
+        return out
 
     def copy_config(self) -> dict[str, Any]:
         return copy.deepcopy(self.config)
+
+
+_END_REASONS = np.array(_envcore.END_REASONS, dtype=object)
+_TRUNCATION_REASONS = np.array(["", _envcore.TRUNCATION_REASON], dtype=object)
+_INFO_MASK_KEYS = tuple(f"_{k}" for k in (*_envcore.INFO_KEYS, "hydro_envelope_exceeded", *_envcore.REWARD_KEYS,
+                                          "power_reference_w", "termination_reason", "truncation_reason"))
 
 
 def _one_of(options: dict, name: str, alias: str, where: str):

@@ -44,9 +44,10 @@ def check_action(action, n: int | None = None) -> np.ndarray:
             a = a.reshape(n, 1)
         else:
             raise ValueError(f"action: expected shape {want} (rudder command in [-1, 1]), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"action: must be finite, got {a.ravel().tolist() if a.size < 9 else 'non-finite entries'}")
-    return np.clip(a.reshape(-1), -1.0, 1.0)
+    a = a.reshape(-1)
+    if not (math.isfinite(a.min()) and math.isfinite(a.max())):        # NaN reaches both
+        raise ValueError(f"action: must be finite, got {a.tolist() if a.size < 9 else 'non-finite entries'}")
+    return np.minimum(np.maximum(a, -1.0), 1.0)          # np.clip's wrapper costs more than the work
 
 
 class TidalKiteEnv(gym.Env):

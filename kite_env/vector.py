@@ -116,12 +116,13 @@ per kite.
         terminated = b.ends != _envcore.END_NONE
         truncated = b.truncs.copy()
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            reset_idx = np.flatnonzero(to_reset)
-            for i in reset_idx:
-                b.reset_kite(int(i), self._rngs[i])
-            rewards[reset_idx] = 0.0
-            terminated[reset_idx] = False
-            truncated[reset_idx] = False
+            if to_reset.any():
+                reset_idx = np.flatnonzero(to_reset)
+                for i in reset_idx:
+                    b.reset_kite(int(i), self._rngs[i])
+                rewards[reset_idx] = 0.0
+                terminated[reset_idx] = False
+                truncated[reset_idx] = False
             infos = b.infos()
             self._needs_reset = terminated | truncated
         elif self.autoreset_mode == AutoresetMode.SAME_STEP:

@@ -148,6 +148,19 @@ def test_num_threads_is_checked_and_leaves_the_callers_threads_alone():
         numba.set_num_threads(most)
 
 
+def test_a_steps_infos_are_its_own():
+    """The info arrays are views of one fresh copy: the next step does not change them."""
+    vec = TidalKiteVectorEnv(num_envs=3)
+    vec.reset(seed=0)
+    action = np.full((3, 1), 0.3, np.float32)
+    info = vec.step(action)[4]
+    kept = {k: v.copy() for k, v in info.items()}
+    for _ in range(3):
+        vec.step(action)
+    for k, v in kept.items():
+        np.testing.assert_array_equal(info[k], v, err_msg=k)
+
+
 def test_make_vec_uses_the_native_vector_env():
     vec = gym.make_vec("TidalKite-v0", num_envs=4)
     assert isinstance(vec.unwrapped, TidalKiteVectorEnv)
