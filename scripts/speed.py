@@ -1,18 +1,23 @@
-"""Env steps per second of TidalKite-v0, its vector envs and the compiled core, against references.
+"""Env steps per second of TidalKite-v0, its vector envs and the compiled core, against Pendulum-v1.
 
-    python scripts/speed.py [--repeats 10] [--out out/speed.json]
+    python scripts/speed.py [--repeats 10] [--out out/speed.json] [--no-busy] [--no-memory]
 
 One step is one control period (0.1 s of simulated time). Every figure comes from the same loop:
 a fixed action array (no sampling), the env's own autoreset (single envs: ``reset()`` when an
-episode ends, inside the timing), and the best of ``--repeats`` timed runs (this machine is
-shared and noisy: the configurations are timed in interleaved rounds and each keeps its best run,
-so ratios within one run are what count). Measured: the unwrapped env,
-``gymnasium.make``'s env, ``SyncVectorEnv`` of 16, the native vector env at N = 1, 64, 1024, 4096,
-the compiled step kernel alone at the same N (the floor: actuator, RK4, loads, observation,
-reward, with no Python env layer), the plant's RK4 alone, and as references ``Pendulum-v1`` via
-``gymnasium.make`` and gymnasium's ``CartPoleVectorEnv`` at N = 1024. Also the JIT compile
-time, cold (empty numba cache) and cached, in fresh processes. Prints a markdown table and
-writes JSON.
+episode ends, inside the timing), and the best of ``--repeats`` timed runs. The configurations
+are timed in interleaved rounds (noise from the rest of the machine falls on all of them alike),
+so the ratios within one run are what count.
+
+Measured, quiet: the unwrapped env and ``gymnasium.make``'s; the native vector env at N = 1, 16,
+1024, 4096 with default settings (one thread) and at N = 16, 1024 on every numba thread, with the
+share of its step time spent in the compiled step kernel (actuator, RK4, loads, observation,
+reward), clocked around the kernel call in the same loop (what is not in it: the Python env
+layer and the resets); the plant's RK4 alone at N = 1024 from mid-flight states, on one thread
+and on every thread; Pendulum-v1 via ``gymnasium.make`` as the reference. Busy: each round then
+starts one competing process (a Python busy loop) and times the vector env at N = 16 and 1024
+again, default and all threads, with it running. Memory, in a fresh process: the vector env's
+resident memory per 1,000 kites and its growth over 10^6 kite-steps. Also the JIT compile time,
+cold (empty numba cache) and cached, in fresh processes. Prints a markdown table and writes JSON.
 """
 
 from __future__ import annotations
@@ -28,40 +33,51 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numba
 import numpy as np
 from tqdm import tqdm
 
 import kite_env
-from kite_env import _core
+from kite_env import _core, _envcore
 from kite_env.flow import empty_site_arrays
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
-
-
-RUN_S = 0.25          # each timed run lasts about this long
+RUN_S = 0.25           # each timed run lasts about this long
+ALL_THREADS = numba.config.NUMBA_NUM_THREADS
+REFERENCE = "Pendulum-v1, gymnasium.make (reference)"
 
 
 class Timed:
-    """A configuration under test: ``step()`` advances ``per_call`` env steps."""
+    """A configuration under test: ``step()`` advances ``per_call`` env steps on ``threads``
+    numba threads (the process's setting while it runs)."""
 
-    def __init__(self, name, step, per_call=1, min_calls=10):
-        self.name, self.step, self.per_call = name, step, per_call
+    def __init__(self, name, step, per_call=1, threads=1, min_calls=10, kernel_clock=None):
+        self.name, self.step, self.per_call, self.threads = name, step, per_call, threads
+        self.kernel_clock = kernel_clock      # seconds spent in the compiled kernel, if measured
+        self.kernel_share = {"quiet": float("nan"), "busy": float("nan")}
+        numba.set_num_threads(threads)
         t0 = time.perf_counter()
         for _ in range(20):
             step()
         per = (time.perf_counter() - t0) / 20
         self.calls = max(min_calls, int(RUN_S / max(per, 1e-9)))
-        self.best = float("inf")
+        self.best = {"quiet": float("inf"), "busy": float("inf")}
 
-    def run(self) -> None:
+    def run(self, phase: str = "quiet") -> None:
+        numba.set_num_threads(self.threads)
+        if self.kernel_clock is not None:
+            self.kernel_clock[0] = 0.0
         t0 = time.perf_counter()
         for _ in range(self.calls):
             self.step()
-        self.best = min(self.best, time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        if elapsed < self.best[phase]:
+            self.best[phase] = elapsed
+            if self.kernel_clock is not None:
+                self.kernel_share[phase] = self.kernel_clock[0] / elapsed
 
-    @property
-    def rate(self) -> float:
-        return self.per_call * self.calls / self.best
+    def rate(self, phase: str = "quiet") -> float:
+        return self.per_call * self.calls / self.best[phase]
 
 
 def single_env(name, env, action):
@@ -75,32 +91,98 @@ def single_env(name, env, action):
     return Timed(name, step)
 
 
-def vector_env(name, env, n, action):
+def vector_env(n, threads=1):
+    """The native vector env through ``gymnasium.make_vec``; ``threads`` > 1 asks for them. The
+    time its batch spends in the compiled step kernel is clocked (two clock reads per step)."""
+    kwargs = {} if threads == 1 else {"num_threads": threads}
+    env = gym.make_vec("TidalKite-v0", num_envs=n, **kwargs)
     env.reset(seed=0)
-    return Timed(name, lambda: env.step(action), per_call=n)
+    batch = env.unwrapped.batch
+    kernel_step = batch.step
+    clock = [0.0]
+
+    def clocked_step(actions, parallel):
+        t0 = time.perf_counter()
+        kernel_step(actions, parallel)
+        clock[0] += time.perf_counter() - t0
+
+    batch.step = clocked_step
+    action = np.full((n, 1), ACTION, np.float32)
+    return Timed(f"native vector env, N = {n}{thread_label(threads)}", lambda: env.step(action), n, threads,
+                 kernel_clock=clock)
 
 
-def kernels(n):
-    """The compiled env step and the plant's RK4 alone, on a reset native vector env's arrays."""
+def thread_label(threads: int) -> str:
+    return "" if threads == 1 else f", {threads} threads"
+
+
+def plant_rk4(n, threads):
+    """The plant's batch RK4 step alone (its entry point is the parallel kernel), every call from
+    the same states: the kites of a vector env after 200 steps of the loop (mid-flight; kites
+    that ended were reset), with their flows."""
     vec = kite_env.TidalKiteVectorEnv(num_envs=n)
     vec.reset(seed=0)
+    action = np.full((n, 1), ACTION, np.float32)
+    for _ in range(200):
+        vec.step(action)
     b = vec.batch
-    actions = np.full(n, ACTION)
-    parallel = n >= vec.PARALLEL_FROM
-    x = b.kites[:, :13].copy()
-    t = np.zeros(n)
-    delta = np.full(n, 0.05)
+    x0 = b.kites[:, :13].copy()
+    x = x0.copy()
+    t0 = b.kites[:, _envcore.KS_T].copy()
+    delta = b.kites[:, _envcore.KS_DELTA].copy()
     work = b.work.copy()
     aux = b.aux.copy()
     site = empty_site_arrays()
 
-    def plant():
-        _core.plant_step_batch(t, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *site, work, aux)
+    def step():
+        x[:] = x0
+        _core.plant_step_batch(t0, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *site, work, aux)
 
-    out = [Timed(f"compiled step kernel, N = {n}", lambda: b.step(actions, parallel), per_call=n)]
-    if parallel:                  # the plant's batch entry point is the parallel one
-        out.append(Timed(f"plant RK4 alone, N = {n}", plant, per_call=n))
-    return out
+    return Timed(f"plant RK4 alone, N = {n}{thread_label(threads)}", step, n, threads)
+
+
+class BusyLoop:
+    """One competing process: a Python busy loop, for as long as the ``with`` block."""
+
+    def __enter__(self):
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.3)                    # let the scheduler place it
+        return self
+
+    def __exit__(self, *exc):
+        self.proc.kill()
+        self.proc.wait()
+
+
+MEMORY_CODE = """
+import json, numpy as np, kite_env
+
+def rss_mb():
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024.0
+
+n = {n}
+kite_env.TidalKiteVectorEnv(num_envs=8).reset(seed=0)        # compiled and loaded
+base = rss_mb()
+vec = kite_env.TidalKiteVectorEnv(num_envs=n)
+vec.reset(seed=0)
+action = np.full((n, 1), {action}, np.float32)
+for _ in range(100):
+    vec.step(action)
+start = rss_mb()
+calls = -(-{steps} // n)
+for _ in range(calls):
+    vec.step(action)
+print(json.dumps({{"per_1000_kites_mb": 1000.0 * (start - base) / n, "growth_mb": rss_mb() - start,
+                  "kite_steps": calls * n, "kites": n}}))
+"""
+
+
+def memory(n=4096, steps=1_000_000) -> dict:
+    code = MEMORY_CODE.format(n=n, action=ACTION, steps=steps)
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.splitlines()[-1])
 
 
 def compile_times() -> dict:
@@ -117,59 +199,84 @@ def compile_times() -> dict:
     return {"cold_s": cold, "cached_s": cached}
 
 
+def load_average() -> str:
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=10, help="interleaved timing rounds")
     ap.add_argument("--out", type=Path, default=Path("out/speed.json"))
     ap.add_argument("--no-compile-times", action="store_true")
+    ap.add_argument("--no-busy", action="store_true", help="skip the rounds with a competing process")
+    ap.add_argument("--no-memory", action="store_true")
     args = ap.parse_args(argv)
+    load_before = load_average()
     a1 = np.array([ACTION], dtype=np.float32)
-    dt = 0.1
+    busy_sizes = (16, 1024)
+    more = (ALL_THREADS,) if ALL_THREADS > 1 else ()
     build = [
-        lambda: [single_env("Pendulum-v1, gymnasium.make (reference)", gym.make("Pendulum-v1"), a1)],
+        lambda: [single_env(REFERENCE, gym.make("Pendulum-v1"), a1)],
         lambda: [single_env("TidalKite-v0, unwrapped", kite_env.TidalKiteEnv(), a1)],
         lambda: [single_env("TidalKite-v0, gymnasium.make", gym.make("TidalKite-v0"), a1)],
-        lambda: [vector_env("SyncVectorEnv x 16", gym.make_vec("TidalKite-v0", num_envs=16, vectorization_mode="sync"),
-                            16, np.full((16, 1), ACTION, np.float32))],
     ]
-    for n in (1, 64, 1024, 4096):
-        build.append(lambda n=n: [vector_env(f"native vector env, N = {n}", gym.make_vec("TidalKite-v0", num_envs=n), n,
-                                             np.full((n, 1), ACTION, np.float32))] + kernels(n))
-    build.append(lambda: [vector_env("CartPoleVectorEnv, N = 1024 (reference)",
-                                     gym.make_vec("CartPole-v1", num_envs=1024,
-                                                  vectorization_mode="vector_entry_point"),
-                                     1024, np.zeros(1024, dtype=np.int64))])
+    for n in (1, 16, 1024, 4096):
+        build.append(lambda n=n: [vector_env(n)])
+        if n in busy_sizes:
+            build.append(lambda n=n: [vector_env(n, k) for k in more])
+    build.append(lambda: [plant_rk4(1024, k) for k in (1, *more)])
     configs = [c for b in tqdm(build, desc="building", unit="config") for c in b()]
-    # interleaved rounds: noise from the rest of the machine falls on every configuration alike
+    busy_names = {f"native vector env, N = {n}{thread_label(k)}" for n in busy_sizes for k in (1, *more)}
+    busy = [c for c in configs if c.name in busy_names]
     for _ in tqdm(range(args.repeats), desc="timing rounds", unit="round"):
         for c in configs:
             c.run()
-    results = {c.name: c.rate for c in configs}
-    pend = results["Pendulum-v1, gymnasium.make (reference)"]
-    lines = ["| configuration | steps/s | real-time factor | ratio to Pendulum-v1 |", "|---|---|---|---|"]
-    for name, rate in results.items():
-        rtf = "-" if "reference" in name else f"{rate * dt:,.0f}"
-        lines.append(f"| {name} | {rate:,.0f} | {rtf} | {rate / pend:.2f} |")
-    core_share = {n: results[f"native vector env, N = {n}"] / results[f"compiled step kernel, N = {n}"]
-                  for n in (1, 64, 1024, 4096)}
-    lines.append("")
-    lines.append("Share of the native vector env's step time spent in the compiled kernel: "
-                 + ", ".join(f"N = {n}: {100 * s:.0f} %" for n, s in core_share.items()))
+        if not args.no_busy:
+            with BusyLoop():
+                for c in busy:
+                    c.run("busy")
+    numba.set_num_threads(ALL_THREADS)
+    load_after = load_average()
+    results = {c.name: c.rate() for c in configs}
+    pend = results[REFERENCE]
+    lines = ["| configuration | steps/s | real-time factor | ratio to Pendulum-v1 | time in the kernel |",
+             "|---|---|---|---|---|"]
+    share = {}
+    for c in configs:
+        rate = results[c.name]
+        rtf = "-" if "reference" in c.name else f"{rate * 0.1:,.0f}"
+        in_kernel = "-"
+        if c.kernel_clock is not None:
+            share[c.name] = c.kernel_share["quiet"]
+            in_kernel = f"{100 * share[c.name]:.0f} %"
+        lines.append(f"| {c.name} | {rate:,.0f} | {rtf} | {rate / pend:.2f} | {in_kernel} |")
+    kept = {}
+    if not args.no_busy:
+        lines += ["", "| with one busy process | steps/s quiet | steps/s busy | kept |", "|---|---|---|---|"]
+        for c in busy:
+            kept[c.name] = c.rate("busy") / results[c.name]
+            lines.append(f"| {c.name} | {results[c.name]:,.0f} | {c.rate('busy'):,.0f} | {100 * kept[c.name]:.0f} % |")
+    mem = None if args.no_memory else memory()
+    if mem:
+        lines += ["", f"Resident memory of the vector env: {mem['per_1000_kites_mb']:.1f} MB per 1,000 kites "
+                      f"(N = {mem['kites']}); growth over {mem['kite_steps']:,} kite-steps: {mem['growth_mb']:+.1f} MB"]
     compile_info = None if args.no_compile_times else compile_times()
     if compile_info:
         lines.append(f"JIT compile and first steps in a fresh process: cold {compile_info['cold_s']:.1f} s, "
                      f"cached {compile_info['cached_s']:.1f} s")
     machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-               f"Python {platform.python_version()}")
-    import numba
-
-    lines.append(f"Machine: {machine}; numba threads {numba.get_num_threads()}")
-    table = "\n".join(lines)
-    print(table)
+               f"Python {platform.python_version()}, numba {numba.__version__}")
+    lines.append(f"Machine: {machine}; NUMBA_NUM_THREADS {ALL_THREADS}; load average (1, 5, 15 min) before "
+                 f"{load_before}, after {load_after}")
+    print("\n".join(lines))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"steps_per_s": results,
-                                    "ratio_to_pendulum": {k: v / pend for k, v in results.items()},
-                                    "vector_share_in_kernel": core_share, "compile": compile_info, "machine": machine,
+    ratios = {k: v / pend for k, v in results.items()}
+    args.out.write_text(json.dumps({"steps_per_s": results, "ratio_to_pendulum": ratios,
+                                    "vector_share_in_kernel": share,
+                                    "busy_steps_per_s": {c.name: c.rate("busy") for c in busy} if kept else None,
+                                    "busy_kept": kept or None, "memory": mem, "compile": compile_info,
+                                    "machine": machine, "numba_num_threads": ALL_THREADS,
+                                    "load_before": load_before, "load_after": load_after,
                                     "command": " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))},
                                    indent=1) + "\n")
     print(f"wrote {args.out}")
