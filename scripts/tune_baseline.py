@@ -40,7 +40,7 @@ from tqdm import tqdm
 
 from agents.baseline import FigureEightController, default_config
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
-from kite_env._config import configs_dir
+from kite_env._config import check_number, configs_dir
 from kite_env.batch import default_config as env_default_config
 from kite_env.batch import depth_limits
 from kite_env.benchmark import run_episode
@@ -148,6 +148,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tension", type=float, default=0.9, help="largest peak tension, a fraction of the breaking load")
     ap.add_argument("--power-tie", type=float, default=0.01,
                     help="configurations within this fraction of the best power are ranked by their path error")
+    ap.add_argument("--depower-tension-fraction", type=float, default=None,
+                    help="mean tension the depowering holds, a fraction of the breaking load (default: the "
+                         "controller's default; deep_green flies 0.5, where its power curve stays at rated)")
     ap.add_argument("--quick", action="store_true", help="a coarser grid (for trying the script)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -160,11 +163,14 @@ def main(argv=None) -> int:
     print(f"speed ratio on the reference eight above rated: {ratio:.2f}")
     grid = {k: v[::2] for k, v in GRID.items()} if args.quick else GRID
     keys = list(grid)
+    fixed = {} if args.depower_tension_fraction is None else \
+        {"depower_tension_fraction": check_number("--depower-tension-fraction", args.depower_tension_fraction, 0.0,
+                                                  1.0, lo_open=True)}
     combos = list(itertools.product(*grid.values()))
     scored = []
     for values in tqdm(combos, desc="grid search", unit="config"):
         cfg = {**dict(zip(keys, values, strict=True)), "c1": c1, "c0": c0, "depower_speed_ratio": ratio,
-               "guidance": "lookahead"}
+               "guidance": "lookahead", **fixed}
         scored.append((*score(design, cfg, args.clearance, args.outside, args.tension), cfg))
     best = max(power for power, _, _ in scored)
     best_cfg = None
@@ -185,7 +191,7 @@ def main(argv=None) -> int:
               f"{minutes:.1f} min")
     lines = [f"# Baseline figure-eight controller of {design.name}, written by scripts/tune_baseline.py.",
              f"# {tuning}", 'mode = "figure_eight"', 'guidance = "lookahead"']
-    for k in ("c1", "c0", "depower_speed_ratio", *keys):
+    for k in ("c1", "c0", "depower_speed_ratio", *keys, *fixed):
         lines.append(f"{k} = {best_cfg[k]:.6g}")
     lines.append(f"window = {defaults['window']:.6g}")
     lines.append(f'tuning = "{tuning}"')
