@@ -39,7 +39,6 @@ from tqdm import tqdm
 
 import kite_env
 from kite_env import _core, _envcore
-from kite_env.flow import empty_site_arrays
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
 RUN_S = 0.25           # each timed run lasts about this long
@@ -132,11 +131,11 @@ def plant_rk4(n, threads):
     delta = b.kites[:, _envcore.KS_DELTA].copy()
     work = b.work.copy()
     aux = b.aux.copy()
-    site = empty_site_arrays()
 
     def step():
         x[:] = x0
-        _core.plant_step_batch(t0, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *site, work, aux)
+        _core.plant_step_batch(t0, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *b.site_arrays, work,
+                               aux)
 
     return Timed(f"plant RK4 alone, N = {n}{thread_label(threads)}", step, n, threads)
 
