@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kite_env.flow import SiteTable, TidalFlow, flow_eval_t
-from kite_env.turbulence import KE_TIMES_L, N_MODES, energy_spectrum_shape
+from kite_env.turbulence import KE_TIMES_L, N_MODES, SCRATCH_SIZE, energy_spectrum_shape
 
 
 def at_height(h):
@@ -219,10 +219,11 @@ def test_analytic_rates_match_finite_differences(case):
     (``p_dot = 0``) and along each axis (unit ``p_dot``, minus the time part)."""
     flow = TidalFlow(**RATE_FLOWS[case])
     arrays = flow.arrays()
+    scratch = np.empty(SCRATCH_SIZE)
     eps = 1e-5
 
     def v(t, p):
-        return np.array(flow_eval_t(t, p[0], p[1], p[2], 0.0, 0.0, 0.0, *arrays)[:3])
+        return np.array(flow_eval_t(t, p[0], p[1], p[2], 0.0, 0.0, 0.0, *arrays, scratch)[:3])
 
     for t, p in RATE_POINTS:
         p = np.array(p)
@@ -280,11 +281,12 @@ def test_a_padded_site_table_is_the_same_flow():
     flow = TidalFlow(site=SITE, site_start_s=40.0, turbulence_intensity=0.1, seed=3, water_depth_m=80.0)
     row, modes, *site = flow.arrays()
     padded = SITE.kernel_arrays(SITE.time_s.size + 3, SITE.height_m.size + 2)
+    scratch = np.empty(SCRATCH_SIZE)
     for t in (0.0, 55.5, 180.0, 400.0):              # the record ends at 250 s, t = 210 s
         for h in (2.0, 44.0, 79.0):
             args = (t, 3.0, -1.0, -h, 0.4, -0.2, 0.3, row, modes)
-            np.testing.assert_allclose(flow_eval_t(*args, *padded), flow_eval_t(*args, *site), rtol=1e-13,
-                                       atol=1e-13)
+            np.testing.assert_allclose(flow_eval_t(*args, *padded, scratch), flow_eval_t(*args, *site, scratch),
+                                       rtol=1e-13, atol=1e-13)
 
 
 def test_flow_validation_names_the_field():
