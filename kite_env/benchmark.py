@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from kite_env._config import load_toml, resolve_config
+from kite_env._config import load_toml, merge_free, resolve_config
 from kite_env.batch import FLOW_RANGES, has_turbine
-from kite_env.design import load_design
+from kite_env.design import load_design, scaled_overrides
 from kite_env.env import TidalKiteEnv
 from kite_env.executor import get_executor
 from kite_env.flow import TidalFlow, mean_flow_t
@@ -45,7 +45,7 @@ from kite_env.path import FigureEight
 from kite_env.simulation import Trajectory
 from kite_env.trim import glide_figures, loyd_power_w
 
-SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env"}
+SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env", "design_scale"}
 SWING_RAD = math.radians(150.0)     # a turn of the course must exceed this to count as a lobe
 
 
@@ -137,10 +137,17 @@ def scenario_flow(sc: dict) -> dict[str, Any]:
 
 def scenario_env_kwargs(sc: dict) -> dict[str, Any]:
     """The env keywords of a scenario: its ``env`` table, the task ``track`` for a design without a
-    turbine (the power reward needs one), its duration as the episode length."""
+    turbine (the power reward needs one), its duration as the episode length, and its
+    ``design_scale`` (factors on the design's fields, :func:`kite_env.design.scaled_overrides`)
+    merged into the ``design_overrides``. The design given is the nominal one; the agent is made
+    for it (by its name), so a scaled kite is a model mismatch to the agent."""
     design = load_design(sc["design"])
+    env = copy.deepcopy(sc.get("env", {}))
+    if sc.get("design_scale"):
+        env["design_overrides"] = merge_free(env.get("design_overrides", {}),
+                                              scaled_overrides(design, sc["design_scale"]))
     return {"design": design, "task": "power" if has_turbine(design) else "track",
-            "episode_length_s": float(sc.get("duration_s", 300.0)), **sc.get("env", {})}
+            "episode_length_s": float(sc.get("duration_s", 300.0)), **env}
 
 
 def scenario_options(sc: dict) -> dict[str, Any]:
@@ -154,11 +161,29 @@ def _agent_for(agent, design: str):
     return agent if hasattr(agent, "predict") else agent(design)
 
 
+def agent_hold_steps(ctl, dt: float) -> int:
+    """Control periods of the env over which an agent holds its action: its ``control_period_s`` (a
+    policy trained at a longer period, e.g. 0.2 s, flies the benchmark's 0.1 s env as it learnt:
+    deciding every second step, zero-order hold between) over the env's, a whole number."""
+    period = float(getattr(ctl, "control_period_s", None) or dt)
+    hold = round(period / dt)
+    if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
+        raise ValueError(f"control_period_s: the agent's {period} s is not a whole number of the env's {dt} s periods")
+    return hold
+
+
 def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[str, Any]:
-    """Fly one scenario with an agent and measure it; see the module docstring."""
+    """Fly one scenario with an agent and measure it; see the module docstring. An agent's
+    ``observation`` options (e.g. ``{"path": True}``, what a policy was trained to see) reach the
+    env, which measures the same either way; its ``control_period_s`` sets how long it holds an
+    action (:func:`agent_hold_steps`)."""
     sc = check_scenario(dict(scenario))
-    env = TidalKiteEnv(**scenario_env_kwargs(sc))
-    ctl = _agent_for(agent, env.design.name)
+    kwargs = scenario_env_kwargs(sc)
+    ctl = _agent_for(agent, kwargs["design"].name)
+    if getattr(ctl, "observation", None):
+        kwargs["observation"] = ctl.observation
+    env = TidalKiteEnv(**kwargs)
+    hold = agent_hold_steps(ctl, env.batch.dt)
     obs, info = env.reset(seed=int(sc.get("seed", 0)), options=scenario_options(sc))
     n = env.batch.max_steps
     rec = {k: np.zeros(n + 1) for k in ("t_s", "azimuth", "elevation", "course", "power_w", "tension_n",
@@ -188,7 +213,8 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     k = 0
     reason = ""
     while not (terminated or truncated):
-        action, state = ctl.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
+        if k % hold == 0:
+            action, state = ctl.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         k += 1
         record(k, obs, info, reward)

@@ -79,13 +79,20 @@ TINY = {
             "behaviour_cloning={teacher_steps=40,rounds=1,round_steps=60,epochs=1,batch_size=64}"],
     "sac": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
     "td3": ["learning_starts=200", "batch_size=64", "buffer_size=5000"],
+    "tqc": ["learning_starts=200", "batch_size=64", "buffer_size=5000",
+            "policy_kwargs={net_arch=[32,32],n_critics=2,n_quantiles=5}"],
+    "recurrentppo": ["n_steps=64", "batch_size=64", "n_epochs=1",
+                     "policy_kwargs={lstm_hidden_size=16,net_arch={pi=[16],vf=[16]},log_std_init=-1.0}"],
+    # designs: kites per candidate; 2 n_delta = 4 candidates fly 12 kites
+    "ars": ["n_delta=2", "n_top=1", "env_kwargs={episode_length_s=20.0}"],
 }
+STEPS = {"ppo": 2048, "recurrentppo": 2048, "ars": 2400}
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "tqc", "recurrentppo", "ars"])
 def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
     out = tmp_path / algo
-    steps = 2048 if algo == "ppo" else 1200
+    steps = STEPS.get(algo, 1200)
     argv = ["--algo", algo, "--config", str(ROOT / "configs" / "train" / f"{algo}.toml"), "--total-timesteps",
             str(steps), "--seed", "3", "--out", str(out), "--no-progress", "--hyperparams", *TINY[algo],
             "designs={deep_green=2,ncsu_fullscale=1}", "eval={suite='quick',freq_steps=1000}",
@@ -103,12 +110,18 @@ def test_tiny_training_run_saves_a_loadable_policy(algo, tmp_path):
         assert (bc["teacher_steps"], bc["round_steps"]) == (20, 30)
         assert bc["rounds"] == 1 and bc["samples"] == (20 + 30) * 3
     policy = load_policy(out)
+    classes = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "tqc": "TQC", "recurrentppo": "RecurrentPPO",
+               "ars": "VectorARS"}
+    assert policy.meta["algo"] == algo and type(policy.model).__name__ == classes[algo]
     env = TidalKiteEnv()
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
     assert action.shape == (1,) and np.all(np.abs(action) <= 1.0)
     batch, _ = policy.predict(np.stack([obs, obs]))
     assert batch.shape == (2, 1)
+    flight = run_episode(policy, {"design": "ncsu_fullscale", "flow": {"speed": 1.6}, "depth": 50.0,
+                                  "duration_s": 10.0})
+    assert np.isfinite(flight["mean_power_w"]) and flight["duration_s"] > 0.0
 
 
 def test_tiny_residual_run_loads_as_a_correction_over_each_designs_baseline(tmp_path):
@@ -162,16 +175,34 @@ def test_evaluate_script_on_the_quick_suite(tmp_path):
     assert (out / "run" / "learning_curve.png").exists()
 
 
-def test_shipped_policy_loads_and_flies_with_its_statistics(tmp_path):
-    shipped = ROOT / "agents" / "pretrained" / "ppo_power"
+SHIPPED = {"ppo_scratch": "configs/train/ppo_scratch.toml",              # agents/pretrained/NAME: the config
+           "ppo_residual_hard": "configs/train/ppo_residual_hard.toml"}  # it came from
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_policy_loads_and_flies_both_designs_with_its_statistics(name, tmp_path):
+    """Each shipped policy loads with its statistics, carries the command, config and seed that made
+    it, and flies a minute of each reference design without ending, within 20 % of the baseline's
+    power on the same minute."""
+    import shlex
+
+    from agents import make_agent
+
+    shipped = ROOT / "agents" / "pretrained" / name
     policy = load_policy(shipped)
     meta = policy.meta
-    assert meta["algo"] == "ppo" and meta["seed"] == 1 and meta["selected_at_timesteps"] > 0
-    assert meta["command"].startswith("python scripts/train.py --algo ppo --config configs/train/ppo.toml")
-    assert policy.obs_mean.shape == (18,) and np.all(policy.obs_var > 0)
-    result = run_episode(policy, {"design": "deep_green", "flow": {"speed": 1.6, "direction_deg": 80.0},
-                                  "depth": 50.0, "duration_s": 60.0, "seed": 2})
-    assert not result["terminated"] and result["mean_power_w"] > 0.1 * result["loyd_power_w"]
+    assert meta["algo"] == "ppo" and isinstance(meta["seed"], int) and meta["selected_at_timesteps"] > 0
+    words = shlex.split(meta["command"])
+    assert words[:6] == ["kite-env", "train", "--algo", "ppo", "--config", SHIPPED[name]]
+    assert words[words.index("--seed") + 1] == str(meta["seed"])
+    assert (shipped / Path(SHIPPED[name]).name).read_text() == (ROOT / SHIPPED[name]).read_text()
+    assert set(meta["designs"]) == {"deep_green", "ncsu_fullscale"}
+    for design, speed in (("deep_green", 1.6), ("ncsu_fullscale", 1.8)):
+        scenario = {"design": design, "flow": {"speed": speed, "direction_deg": 80.0}, "depth": 50.0,
+                    "duration_s": 60.0, "seed": 2}
+        result = run_episode(policy, scenario)
+        base = run_episode(make_agent("baseline", design=design), scenario)
+        assert not result["terminated"] and result["mean_power_w"] > 0.8 * base["mean_power_w"]
     assert evaluate.learning_curve(shipped, tmp_path) == tmp_path / "learning_curve.png"
 
 
@@ -229,6 +260,19 @@ def test_every_saved_model_has_the_statistics_of_its_moment(tmp_path):
                     str(tmp_path / "again"), "--no-progress", "--resume", str(checkpoints[0])])
     with pytest.raises(SystemExit, match="statistics of the same moment"):
         evaluate.main([str(checkpoints[0]), "--out", str(tmp_path / "eval")])
+
+
+def test_the_recorded_command_repeats_the_run_in_a_shell(tmp_path):
+    """policy.json's command is a shell command line: the hyperparameters' braces, commas and
+    quotes survive the shell's word splitting, so pasting it repeats the run's arguments."""
+    import shlex
+
+    run = tiny_run(tmp_path, "run", "env_kwargs={observation={path=true},control_period_s=0.2}", "--no-warm-start",
+                   steps=256)
+    words = shlex.split(json.loads((run / "policy.json").read_text())["command"])
+    assert words[:2] == ["kite-env", "train"]
+    assert "eval={suite='quick',freq_steps=256}" in words
+    assert "env_kwargs={observation={path=true},control_period_s=0.2}" in words
 
 
 def test_make_agent_loads_a_saved_policy_by_its_path(tmp_path):
