@@ -20,6 +20,7 @@ from kite_env.design import KiteDesign, load_design
 from kite_env.flow import F_SITE, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
 from kite_env.path import FigureEight
 from kite_env.plant import FORCE_SOURCES, KitePlant, check_state, initial_state
+from kite_env.site import resolve_site
 from kite_env.trim import glide_figures, loyd_power_w
 from kite_env.turbulence import MODE_ROWS, N_MODES
 
@@ -271,16 +272,11 @@ class KiteBatch:
 
     # --- sites ----------------------------------------------------------------------------------
     def resolve_site(self, spec, field: str):
-        """A :class:`kite_env.site.Site` from a name, a path or a Site (None: no site); sites read
-        once per batch."""
-        from kite_env.site import Site, load_site
-
-        if spec is None or isinstance(spec, Site):
-            return spec
+        """:func:`kite_env.site.resolve_site`, with the sites given by name read once per batch."""
         if not isinstance(spec, str):
-            raise ValueError(f"{field}: expected a site name, the path of its TOML file or a Site, got {spec!r}")
+            return resolve_site(spec, field)
         if spec not in self._site_files:
-            self._site_files[spec] = load_site(spec)
+            self._site_files[spec] = resolve_site(spec, field)
         return self._site_files[spec]
 
     def site_time_range(self, site) -> tuple[float, float]:
@@ -374,8 +370,8 @@ class KiteBatch:
     def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         sc = self.draw_scenario(rng, options)
         flow, depth = sc["flow"], sc["depth"]
-        _, modes, *_ = flow.arrays()
-        self.rows[i] = flow.arrays()[0]
+        row, modes, *_ = flow.arrays()
+        self.rows[i] = row
         self.rows[i, F_SITE] = -1.0 if sc["site"] is None else self.site_index(sc["site"])
         row = self.rows[i]
         self.modes[i] = modes

@@ -82,6 +82,13 @@ class PowerCurve:
     def mean_power_w(self) -> np.ndarray:
         return np.array([b["mean_power_w"] for b in self.bins])
 
+    @property
+    def operating_height_m(self) -> float | None:
+        """The mean height above the seabed flown at and above the cut-in speed (None: no cut-in)."""
+        heights = [b["mean_height_m"] for b in self.bins
+                   if self.cut_in_m_s is not None and b["speed_m_s"] >= self.cut_in_m_s]
+        return float(np.mean(heights)) if heights else None
+
     def power_w(self, speed_m_s) -> np.ndarray:
         """Mean electrical power (W) at flow speeds (m/s): 0 below the cut-in speed, linear between
         the measured speeds, the highest speed's power above it."""
@@ -293,9 +300,8 @@ def annual_energy(curve: PowerCurve, site, height_m: float | None = None, availa
     """Annual energy (MWh) of a kite with ``curve`` at ``site`` (a :class:`kite_env.site.Site`),
     with the bins of its speed distribution and the assumptions made (``ANNUAL_ENERGY_ASSUMPTIONS``)."""
     avail = check_number("availability", availability, 0.0, 1.0)
-    operating = [b["mean_height_m"] for b in curve.bins if curve.cut_in_m_s is not None
-                 and b["speed_m_s"] >= curve.cut_in_m_s]
-    h = float(np.mean(operating)) if height_m is None and operating else (height_m or 0.0)
+    operating = curve.operating_height_m
+    h = operating if height_m is None and operating is not None else (height_m or 0.0)
     speed = site.speed_at_height(h)
     power = curve.power_w(speed)
     mean_w = float(power.mean()) * avail

@@ -162,11 +162,11 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
 
 
 @njit(**_JIT)
-def _site_displacement(site_v, site_t, k, i_col, t):
-    """Displacement (north, east) of the water at record height column ``i_col`` of site table ``k``
-    from its first time to record time ``t``: the running integral at the segment's start (the
-    grid's channels 2, 3) plus the exact integral of the linear velocity within it (the velocity is
-    held before the first and after the last time)."""
+def _site_displacement(site_v, site_t, k, j, t):
+    """Displacement (north, east) of the water at record height columns ``j`` and ``j + 1`` of site
+    table ``k`` from its first time to record time ``t`` (one segment lookup for both): the running
+    integral at the segment's start (the grid's channels 2, 3) plus the exact integral of the linear
+    velocity within it (the velocity is held before the first and after the last time)."""
     nt = site_t.shape[1]
     if t <= site_t[k, 0]:
         i = 0
@@ -175,13 +175,18 @@ def _site_displacement(site_v, site_t, k, i_col, t):
     else:
         i = _segment(site_t, k, t)
     tau = t - site_t[k, i]
-    xn = site_v[k, i, i_col, 2] + tau * site_v[k, i, i_col, 0]
-    xe = site_v[k, i, i_col, 3] + tau * site_v[k, i, i_col, 1]
-    if 0.0 < tau and i < nt - 1:
-        g = 0.5 * tau * tau / (site_t[k, i + 1] - site_t[k, i])
-        xn += g * (site_v[k, i + 1, i_col, 0] - site_v[k, i, i_col, 0])
-        xe += g * (site_v[k, i + 1, i_col, 1] - site_v[k, i, i_col, 1])
-    return xn, xe
+    g = 0.5 * tau * tau / (site_t[k, i + 1] - site_t[k, i]) if 0.0 < tau and i < nt - 1 else 0.0
+    i1 = min(i + 1, nt - 1)
+    return (_segment_integral(site_v, k, i, i1, j, 0, tau, g), _segment_integral(site_v, k, i, i1, j, 1, tau, g),
+            _segment_integral(site_v, k, i, i1, j + 1, 0, tau, g),
+            _segment_integral(site_v, k, i, i1, j + 1, 1, tau, g))
+
+
+@njit(**_JIT)
+def _segment_integral(site_v, k, i, i1, col, axis, tau, g):
+    """Running integral at record time ``i`` plus ``tau v_i + g (v_i1 - v_i)``, of one component."""
+    v0 = site_v[k, i, col, axis]
+    return site_v[k, i, col, 2 + axis] + tau * v0 + g * (site_v[k, i1, col, axis] - v0)
 
 
 @njit(**_JIT)
@@ -195,10 +200,8 @@ def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     dh = site_h[k, j + 1] - site_h[k, j]
     fh = min(max((h - site_h[k, j]) / dh, 0.0), 1.0)
     in_h = 1.0 if site_h[k, 0] < h < site_h[k, nh - 1] else 0.0
-    a0n, a0e = _site_displacement(site_v, site_t, k, j, t0 + t)
-    b0n, b0e = _site_displacement(site_v, site_t, k, j, t0)
-    a1n, a1e = _site_displacement(site_v, site_t, k, j + 1, t0 + t)
-    b1n, b1e = _site_displacement(site_v, site_t, k, j + 1, t0)
+    a0n, a0e, a1n, a1e = _site_displacement(site_v, site_t, k, j, t0 + t)
+    b0n, b0e, b1n, b1e = _site_displacement(site_v, site_t, k, j, t0)
     n0, e0, n1, e1 = a0n - b0n, a0e - b0e, a1n - b1n, a1e - b1e
     return ((1.0 - fh) * n0 + fh * n1, (1.0 - fh) * e0 + fh * e1,
             in_h * (n1 - n0) / dh, in_h * (e1 - e0) / dh)

@@ -93,6 +93,17 @@ def plots(results: list[dict], out: Path, title: str) -> None:
     plt.close(fig)
 
 
+def write_measurement(path: Path, payload: dict, argv: list[str] | None) -> None:
+    """A measurement script's JSON at ``path``: ``payload`` with the command line that made it
+    (``argv``: the script's arguments, ``None`` for ``sys.argv``)."""
+    import sys
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    command = " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))
+    path.write_text(json.dumps({**payload, "command": command}, indent=1) + "\n")
+    print(f"wrote {path}")
+
+
 def write(results: list[dict], out: Path, title: str) -> None:
     """``results.csv``, ``results.json`` (with the aggregate) and the plots of a run of a suite."""
     out.mkdir(parents=True, exist_ok=True)

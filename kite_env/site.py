@@ -104,6 +104,16 @@ class Site:
         return np.array([np.interp(h, tab.height_m, row) for row in np.asarray(tab.speed_m_s)])
 
 
+def resolve_site(spec, field: str = "site") -> Site | None:
+    """A site given by name, TOML path or :class:`Site` (``None``: none), for configs that accept
+    either; anything else is a ``ValueError`` naming ``field``."""
+    if spec is None or isinstance(spec, Site):
+        return spec
+    if not isinstance(spec, str):
+        raise ValueError(f"{field}: expected a site name, the path of its TOML file or a Site, got {spec!r}")
+    return load_site(spec)
+
+
 def load_site(name_or_path: str | Path) -> Site:
     """A site by name (``configs/sites/<name>.toml``) or by the path of its TOML file."""
     path = resolve_config(name_or_path, "sites")

@@ -56,6 +56,7 @@ from kite_env.env import TidalKiteEnv
 from kite_env.flow import TidalFlow, mean_flow_t
 from kite_env.plant import KitePlant, initial_state
 from kite_env.simulation import simulate
+from kite_env.site import resolve_site
 
 MODE_PARK, MODE_FLY = 0, 1
 LAUNCH_MARGIN_M_S = 0.1        # default launch speed above the park speed
@@ -223,16 +224,6 @@ def _shifted(tide: dict, t0: float, seed: int) -> dict:
     return out
 
 
-def _site(spec):
-    from kite_env.site import Site, load_site
-
-    if spec is None or isinstance(spec, Site):
-        return spec
-    if not isinstance(spec, str):
-        raise ValueError(f"site: expected a site name, the path of its TOML file or a Site, got {spec!r}")
-    return load_site(spec)
-
-
 def tide_speed(flow: TidalFlow, t_s: np.ndarray) -> np.ndarray:
     """The tide's mean speed (m/s) at its reference height, signed: + flooding, - ebbing."""
     z = -flow.shear_reference_height_m
@@ -259,7 +250,7 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
     check_number("tide.period_s", tide["period_s"], 1.0, 1e7)
     check_number("tide.s2_period_s", tide["s2_period_s"], 1.0, 1e7)
     cycles = check_number("cycles", cfg["cycles"], 0.0, 1000.0, lo_open=True)
-    site = _site(cfg["site"])
+    site = resolve_site(cfg["site"])
     if site is None:
         reference = TidalFlow.from_config(dict(tide, turbulence_intensity=0.0))      # validates the tide
     else:
@@ -272,10 +263,9 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
                              f"the end of site {site.name!r}'s record; allowed range (0, "
                              f"{(last - site_start) / tide['period_s']:.4g}]")
         tide["water_depth_m"] = site.water_depth_m
-        operating = [b["mean_height_m"] for b in (curve.bins if curve is not None else [])
-                     if curve.cut_in_m_s is not None and b["speed_m_s"] >= curve.cut_in_m_s]
+        operating = curve.operating_height_m if curve is not None else None
         ref_h = cfg["reference_height_m"]
-        ref_h = (float(np.mean(operating)) if operating else 0.5 * site.water_depth_m) if ref_h is None else \
+        ref_h = (operating if operating is not None else 0.5 * site.water_depth_m) if ref_h is None else \
             check_number("reference_height_m", ref_h, 0.5, site.water_depth_m)
         reference = TidalFlow(site=site.table, site_start_s=site_start, water_depth_m=site.water_depth_m,
                               direction_deg=tide["direction_deg"], shear_reference_height_m=ref_h)

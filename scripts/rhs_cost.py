@@ -14,7 +14,6 @@ is the turbulence's cost per call.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -26,6 +25,7 @@ from tqdm import tqdm
 from kite_env import _core
 from kite_env.flow import TidalFlow
 from kite_env.plant import KitePlant
+from kite_env.report import write_measurement
 
 FLOWS = {
     "steady 1.6 m/s": {"speed": 1.6, "direction_deg": 30.0},
@@ -82,11 +82,7 @@ def main(argv=None) -> int:
     lines = [f"| flow ({args.design}) | ns per right-hand side |", "|---|---|"]
     lines += [f"| {name} | {1e9 * s:.0f} |" for name, s in best.items()]
     print("\n".join(lines))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"design": args.design, "ns_per_rhs": {k: 1e9 * v for k, v in best.items()},
-                                    "command": " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))},
-                                   indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_measurement(args.out, {"design": args.design, "ns_per_rhs": {k: 1e9 * v for k, v in best.items()}}, argv)
     return 0
 
 

@@ -39,6 +39,7 @@ from tqdm import tqdm
 
 import kite_env
 from kite_env import _core, _envcore
+from kite_env.report import write_measurement
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
 RUN_S = 0.25           # each timed run lasts about this long
@@ -268,17 +269,12 @@ def main(argv=None) -> int:
     lines.append(f"Machine: {machine}; NUMBA_NUM_THREADS {ALL_THREADS}; load average (1, 5, 15 min) before "
                  f"{load_before}, after {load_after}")
     print("\n".join(lines))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     ratios = {k: v / pend for k, v in results.items()}
-    args.out.write_text(json.dumps({"steps_per_s": results, "ratio_to_pendulum": ratios,
-                                    "vector_share_in_kernel": share,
-                                    "busy_steps_per_s": {c.name: c.rate("busy") for c in busy} if kept else None,
-                                    "busy_kept": kept or None, "memory": mem, "compile": compile_info,
-                                    "machine": machine, "numba_num_threads": ALL_THREADS,
-                                    "load_before": load_before, "load_after": load_after,
-                                    "command": " ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:]))},
-                                   indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_measurement(args.out, {"steps_per_s": results, "ratio_to_pendulum": ratios, "vector_share_in_kernel": share,
+                                 "busy_steps_per_s": {c.name: c.rate("busy") for c in busy} if kept else None,
+                                 "busy_kept": kept or None, "memory": mem, "compile": compile_info,
+                                 "machine": machine, "numba_num_threads": ALL_THREADS,
+                                 "load_before": load_before, "load_after": load_after}, argv)
     return 0
 
 

@@ -19,6 +19,7 @@ from kite_env.energy import (
     power_curve,
 )
 from kite_env.site import Site, load_site, read_site_table
+from tests.sites import write_site
 
 
 def episode(speed, power, ended=False, height=40.0):
@@ -74,17 +75,6 @@ def test_power_curve_of_the_baseline_is_its_settled_episode_power(tmp_path):
     assert PowerCurve.from_json(tmp_path / "c.json") == curve
     curve.to_csv(tmp_path / "c.csv")
     assert (tmp_path / "c.csv").read_text().count("\n") == 3
-
-
-def write_site(tmp_path, times, heights, speed, direction=30.0, water=100.0, name="s"):
-    rows = ["time_s,height_m,speed_m_s,direction_deg"]
-    for i, t in enumerate(times):
-        for j, h in enumerate(heights):
-            rows.append(f"{t},{h},{speed(i, j)},{direction}")
-    (tmp_path / f"{name}.csv").write_text("\n".join(rows) + "\n")
-    (tmp_path / f"{name}.toml").write_text(f'provenance = "made up for a test"\nwater_depth_m = {water}\n'
-                                           f'table = "{name}.csv"\n')
-    return tmp_path / f"{name}.toml"
 
 
 def test_annual_energy_of_a_uniform_speed_record_and_a_linear_curve(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 
 from kite_env import TidalKiteEnv, TidalKiteVectorEnv
 from kite_env._envcore import O_FLOW_SPEED
+from tests import sites
 
 TIMES = np.arange(0.0, 7201.0, 600.0)
 HEIGHTS = np.array([0.0, 50.0, 100.0])
@@ -17,13 +18,9 @@ def speed_m_s(t, h):
     return (1.2 + 0.6 * np.sin(2 * np.pi * t / 7200.0)) * (0.7 + 0.3 * h / 100.0)
 
 
-def write_site(tmp_path, name="channel", scale=1.0, direction=DIRECTION_DEG):
-    rows = ["time_s,height_m,speed_m_s,direction_deg"]
-    rows += [f"{t},{h},{float(scale * speed_m_s(t, h))!r},{direction}" for t in TIMES for h in HEIGHTS]
-    (tmp_path / f"{name}.csv").write_text("\n".join(rows) + "\n")
-    (tmp_path / f"{name}.toml").write_text(f'provenance = "made up for a test"\nwater_depth_m = 100.0\n'
-                                           f'table = "{name}.csv"\n')
-    return str(tmp_path / f"{name}.toml")
+def channel_site(tmp_path):
+    return str(sites.write_site(tmp_path, TIMES, HEIGHTS, lambda i, j: float(speed_m_s(TIMES[i], HEIGHTS[j])),
+                                direction=DIRECTION_DEG, name="channel"))
 
 
 def record_speed(t_record, h):
@@ -37,7 +34,7 @@ CALM = {"turbulence_intensity": 0.0}
 
 
 def test_the_env_flies_the_sites_record_from_its_start_time(tmp_path):
-    env = TidalKiteEnv(config={"flow": {"site": write_site(tmp_path), **CALM}, "episode_length_s": 20.0})
+    env = TidalKiteEnv(config={"flow": {"site": channel_site(tmp_path), **CALM}, "episode_length_s": 20.0})
     obs, info = env.reset(seed=3, options={"flow": {"site_time_s": 1800.0}})
     assert info["depth_m"] + info["height_m"] == pytest.approx(100.0)      # the site's water depth
     rng = np.random.default_rng(0)
@@ -52,7 +49,7 @@ def test_the_env_flies_the_sites_record_from_its_start_time(tmp_path):
 
 
 def test_the_record_time_is_drawn_by_the_env_and_reproduces(tmp_path):
-    site = write_site(tmp_path)
+    site = channel_site(tmp_path)
     env = TidalKiteEnv(config={"flow": {"site": site}, "episode_length_s": 600.0})
     starts = []
     for seed in (5, 5, 6, 7, 8):
@@ -76,7 +73,7 @@ def test_the_record_time_is_drawn_by_the_env_and_reproduces(tmp_path):
 
 def test_a_vector_env_on_two_sites_equals_single_envs(tmp_path):
     """Kites on different sites share one stacked, padded record; each flies as a single env would."""
-    first, second = write_site(tmp_path), "example"
+    first, second = channel_site(tmp_path), "example"
     n, steps = 3, 80
     actions = np.random.default_rng(2).uniform(-1, 1, (steps, n, 1)).astype(np.float32)
     cfg = {"flow": {"site": first}, "episode_length_s": 600.0}
@@ -99,7 +96,7 @@ def test_a_vector_env_on_two_sites_equals_single_envs(tmp_path):
 
 
 def test_site_options_are_checked(tmp_path):
-    site = write_site(tmp_path)
+    site = channel_site(tmp_path)
     env = TidalKiteEnv(config={"flow": {"site": site}})
     with pytest.raises(ValueError, match=r"reset options flow.site_time_s: 9000.0 is outside the allowed range "
                                          r"\[0.0, 7200.0\]"):

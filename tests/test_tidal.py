@@ -14,6 +14,7 @@ from kite_env.energy import power_curve
 from kite_env.env import TidalKiteEnv
 from kite_env.flow import mean_flow_t
 from kite_env.tidal import MODE_FLY, MODE_PARK, run_tidal_cycle, tide_speed
+from tests.sites import write_site
 
 M2, S2 = 44714.0, 43200.0
 
@@ -136,13 +137,9 @@ def write_tidal_site(tmp_path, period_s=1800.0, amplitude=1.8):
     (positive) and ebbing towards 210 deg, every 30 s for two periods."""
     times = np.arange(0.0, 2 * period_s + 1.0, 30.0)
     signed = amplitude * np.cos(2 * np.pi * times / period_s)
-    rows = ["time_s,height_m,speed_m_s,direction_deg"]
-    rows += [f"{t},{h},{abs(s)!r},{30.0 if s >= 0 else 210.0}" for t, s in zip(times, signed.tolist(), strict=True)
-             for h in (0.0, 100.0)]
-    (tmp_path / "tide.csv").write_text("\n".join(rows) + "\n")
-    (tmp_path / "tide.toml").write_text('provenance = "made up for a test"\nwater_depth_m = 100.0\n'
-                                        'table = "tide.csv"\n')
-    return str(tmp_path / "tide.toml"), times, signed
+    path = write_site(tmp_path, times, (0.0, 100.0), lambda i, j: abs(float(signed[i])),
+                      direction=lambda i, j: 30.0 if signed[i] >= 0 else 210.0, name="tide")
+    return str(path), times, signed
 
 
 def test_a_sites_record_is_flown_through_its_slack_water(tmp_path):
