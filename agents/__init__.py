@@ -1,24 +1,26 @@
-"""Controllers for TidalKite-v0 behind one interface, Stable-Baselines3's ``predict``."""
+"""Controllers for TidalKite-v0 behind one interface, Stable-Baselines3's ``predict``: the classical
+ones (:mod:`agents.controllers`) and saved RL policies (:mod:`agents.rl`, the ``[rl]`` extra)."""
 
 from pathlib import Path
 
 from agents.base import Agent
-from agents.baseline import FigureEightController, baseline_config
-from agents.simple import ConstantRudder, RandomAgent
+from agents.controllers import (
+    BUILT_IN_CONTROLLERS,
+    ConstantRudder,
+    FigureEightController,
+    RandomAgent,
+    baseline_config,
+    make_controller,
+)
 
-BUILT_IN_AGENTS = ("baseline", "constant", "random")
+BUILT_IN_AGENTS = BUILT_IN_CONTROLLERS
 
 
 def make_agent(name, design="deep_green", env_config: dict | None = None, **kwargs) -> Agent:
-    """``baseline``, ``constant`` or ``random`` for a design (the flying square's baseline is its
-    constant rudder, as its config says), or a saved policy by its path (:func:`load_policy`; the
-    design does not apply)."""
-    if name == "baseline":
-        return FigureEightController(design, kwargs.get("config"), env_config)
-    if name == "constant":
-        return ConstantRudder(kwargs.get("command", 0.5))
-    if name == "random":
-        return RandomAgent(kwargs.get("seed", 0), kwargs.get("hold_steps", 10))
+    """``baseline``, ``constant`` or ``random`` for a design (:func:`agents.controllers.make_controller`),
+    or a saved policy by its path (:func:`load_policy`; the design does not apply)."""
+    if name in BUILT_IN_CONTROLLERS:
+        return make_controller(name, design, env_config, **kwargs)
     if Path(name).exists():
         return load_policy(name)
     raise ValueError(f"agent: {name!r} is not one of {list(BUILT_IN_AGENTS)} nor an existing saved policy "
@@ -27,7 +29,8 @@ def make_agent(name, design="deep_green", env_config: dict | None = None, **kwar
 
 def load_policy(path, device: str = "cpu"):
     """A saved SB3 model (with its VecNormalize statistics beside it) behind the same interface."""
-    from agents.sb3 import load_policy as _load
+    # imported here: torch and Stable-Baselines3 are the [rl] extra, not the core's dependencies
+    from agents.rl.sb3 import load_policy as _load
 
     return _load(path, device=device)
 

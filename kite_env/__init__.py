@@ -6,22 +6,20 @@ knows nothing of Stable-Baselines3. ``import kite_env`` registers ``TidalKite-v0
 
 from gymnasium.envs.registration import register, registry
 
-from kite_env import _cache
+from kite_env._numba import cache as _cache
 
 _cache.check()      # before any kernel runs: numba's cache must not hold kernels of older sources
 
 from kite_env.design import KiteDesign, load_design  # noqa: E402
-from kite_env.env import TidalKiteEnv  # noqa: E402
+from kite_env.envs import TidalKiteEnv, TidalKiteVectorEnv  # noqa: E402
 from kite_env.flow import SiteTable, TidalFlow  # noqa: E402
-from kite_env.plant import FORCE_SOURCES, KitePlant  # noqa: E402
-from kite_env.simulation import Trajectory, simulate  # noqa: E402
-from kite_env.vector import TidalKiteVectorEnv  # noqa: E402
+from kite_env.plant import FORCE_SOURCES, KitePlant, Trajectory, simulate  # noqa: E402
 
 if "TidalKite-v0" not in registry:
     register(
         id="TidalKite-v0",
-        entry_point="kite_env.env:TidalKiteEnv",
-        vector_entry_point="kite_env.vector:TidalKiteVectorEnv",
+        entry_point="kite_env.envs.tidal_kite_env:TidalKiteEnv",
+        vector_entry_point="kite_env.envs.vector_env:TidalKiteVectorEnv",
         # no step limit here: the env truncates itself after episode_length_s (one source of the
         # episode length, in seconds whatever the control period)
         max_episode_steps=None,

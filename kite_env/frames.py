@@ -1,4 +1,4 @@
-"""Frames, rotations and the tether-sphere coordinates (DESIGN.md section 3).
+"""Frames, rotations and the tether-sphere coordinates (:doc:`/physics/frames_and_state`).
 
 Conventions
 -----------
@@ -6,7 +6,7 @@ Conventions
 * Body frame at the mass centre: x forward, y starboard, z down (towards the tether in flight).
 * Quaternion ``q = [eta, eps1, eps2, eps3]``, scalar first, unit norm.
   ``R(q) = I + 2 eta S(eps) + 2 S(eps)^2`` maps body to NED (Fossen 2021, eq. 2.67);
-  the thesis's printed (4.8) has eps1 and eps3 interchanged (DESIGN.md section 9).
+  the thesis's printed (4.8) has eps1 and eps3 interchanged (:doc:`/physics/errata`).
 * Euler angles zyx (yaw psi, pitch theta, roll phi), ``R = Rz(psi) Ry(theta) Rx(phi)``; they are
   used only at the edges (configs, plots, initiation).
 * Tether sphere relative to the flow: ``azimuth`` from the downstream direction, positive to the
@@ -48,7 +48,7 @@ def rotation_t(eta, e1, e2, e3):
 
 @njit(**_JIT)
 def quaternion_rate_t(eta, e1, e2, e3, p, q, r):
-    """``q_dot = T(q) omega`` with ``T(q)`` of DESIGN.md section 3 (thesis 4.9-4.10)."""
+    """``q_dot = T(q) omega`` with ``T(q)`` of :doc:`/physics/frames_and_state` (thesis 4.9-4.10)."""
     return (
         0.5 * (-e1 * p - e2 * q - e3 * r),
         0.5 * (eta * p - e3 * q + e2 * r),

@@ -18,8 +18,8 @@ import time
 
 from tqdm import tqdm
 
-from kite_env.design import load_design_basis
-from kite_env.hydro import COEFFICIENTS, CoefficientTable, fit_response_surface
+from kite_env.design.kite_design import load_design_basis
+from kite_env.hydro.surface import COEFFICIENTS, CoefficientTable, fit_response_surface
 
 
 def main(argv=None) -> int:
@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     if args.fit_only:
         table = CoefficientTable.read_csv(table_path)
     else:
-        from kite_env.analysis import analyse
+        from kite_env.hydro.analysis import analyse
 
         grid = hcfg.get("analysis")
         if grid is None:

@@ -18,7 +18,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 import agents
-from kite_env.benchmark import run_suite
+from kite_env.evaluation.benchmark import run_suite
 
 PRETRAINED = Path(agents.__file__).resolve().parent / "pretrained"
 

@@ -1,8 +1,8 @@
-"""``kite-env benchmark``: see :mod:`agents.commands.benchmark` (``python scripts/benchmark.py --help``)."""
+"""``kite-env benchmark``: see :mod:`agents.cli.benchmark` (``python scripts/benchmark.py --help``)."""
 
 import sys
 
-from agents.commands.benchmark import main
+from agents.cli.benchmark import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -22,8 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from kite_env import load_design
-from kite_env.hydro import COEFFICIENTS
-from kite_env.trim import (
+from kite_env.design.trim import (
     directional_stability,
     drag_budget,
     glide_figures,
@@ -33,6 +32,7 @@ from kite_env.trim import (
     tether_drag_coefficient,
     turbine_thrust_coefficient,
 )
+from kite_env.hydro.surface import COEFFICIENTS
 
 FLOWS = (1.0, 1.5, 2.0, 2.5)
 STABILITY_ALPHAS_DEG = (-5.0, 0.0, 5.0, 10.0, 15.0)
@@ -44,7 +44,7 @@ def flown_speed_ratio(design) -> dict:
     """The design's baseline in a 1.6 m/s turbulent flow for 300 s (water 0.98 tether-sphere
     radii, starting at 0.4 of them): mean apparent speed over the flow, power, Loyd efficiency."""
     from agents import make_agent
-    from kite_env.benchmark import run_episode
+    from kite_env.evaluation.benchmark import run_episode
 
     r_m = design.sphere_radius_m
     sc = {**FLIGHT, "design": design.name, "flow": {**FLIGHT["flow"], "water_depth_m": round(0.98 * r_m, 1)},

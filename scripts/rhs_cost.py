@@ -1,4 +1,4 @@
-"""Cost of one compiled right-hand side (``kite_env._core.rhs``) by flow, in nanoseconds per call.
+"""Cost of one compiled right-hand side (``kite_env.plant.kernel.rhs``) by flow, in nanoseconds per call.
 
     python scripts/rhs_cost.py [--design deep_green] [--calls 200000] [--repeats 15] [--out out/rhs_cost.json]
 
@@ -22,10 +22,10 @@ import numpy as np
 from numba import njit
 from tqdm import tqdm
 
-from kite_env import _core
-from kite_env.flow import TidalFlow
-from kite_env.plant import KitePlant
-from kite_env.report import write_measurement
+from kite_env.evaluation.report import write_measurement
+from kite_env.flow.tidal_flow import TidalFlow
+from kite_env.plant import kernel as _core
+from kite_env.plant.kite_plant import KitePlant
 
 FLOWS = {
     "steady 1.6 m/s": {"speed": 1.6, "direction_deg": 30.0},

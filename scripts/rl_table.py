@@ -1,8 +1,8 @@
-"""``kite-env rl-table``: see :mod:`agents.commands.rl_table` (``python scripts/rl_table.py --help``)."""
+"""``kite-env rl-table``: see :mod:`agents.cli.rl_table` (``python scripts/rl_table.py --help``)."""
 
 import sys
 
-from agents.commands.rl_table import main
+from agents.cli.rl_table import main
 
 if __name__ == "__main__":
     sys.exit(main())

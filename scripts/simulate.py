@@ -1,8 +1,8 @@
-"""``kite-env simulate``: see :mod:`agents.commands.simulate` (``python scripts/simulate.py --help``)."""
+"""``kite-env simulate``: see :mod:`agents.cli.simulate` (``python scripts/simulate.py --help``)."""
 
 import sys
 
-from agents.commands.simulate import main
+from agents.cli.simulate import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -38,8 +38,9 @@ import numpy as np
 from tqdm import tqdm
 
 import kite_env
-from kite_env import _core, _envcore
-from kite_env.report import write_measurement
+from kite_env.envs import step_kernel as _envcore
+from kite_env.evaluation.report import write_measurement
+from kite_env.plant import kernel as _core
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
 RUN_S = 0.25           # each timed run lasts about this long

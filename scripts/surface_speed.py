@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from kite_env import KitePlant, TidalFlow, _core, load_design, simulate
-from kite_env.hydro import ResponseSurface, _surface_eval_many
+from kite_env import KitePlant, TidalFlow, load_design, simulate
+from kite_env.hydro.surface import ResponseSurface, _surface_eval_many
+from kite_env.plant import kernel as _core
 
 DESIGNS = ("deep_green", "ncsu_fullscale", "flying_square")
 POINTS = 20000

@@ -38,12 +38,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from agents.baseline import FigureEightController, default_config
+from agents.controllers.baseline import FigureEightController, default_config
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import check_number, configs_dir
-from kite_env.batch import default_config as env_default_config
-from kite_env.batch import depth_limits
-from kite_env.benchmark import run_episode
+from kite_env.envs.batch import default_config as env_default_config
+from kite_env.envs.batch import depth_limits
+from kite_env.evaluation.benchmark import run_episode
 
 # Tuning scenarios, none of any benchmark suite's; water depth and start depth in tether-sphere
 # radii (deep_green's radius 112 m gives 95-110 m of water, as its benchmark scenarios have), so a

@@ -24,8 +24,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from kite_env.flow import TidalFlow
-from kite_env.turbulence import KE_TIMES_L, Y_HI, Y_LO, energy_spectrum_shape
+from kite_env.flow.tidal_flow import TidalFlow
+from kite_env.flow.turbulence import KE_TIMES_L, Y_HI, Y_LO, energy_spectrum_shape
 
 
 def von_karman_longitudinal(k1, length_m):

@@ -1,12 +1,13 @@
-"""A test-only reference implementation of the right-hand side, straight from DESIGN.md 3-5 and 7.
+"""A test-only reference implementation of the right-hand side, straight from the docs' physics
+pages (frames and state, equations of motion, forces, flow).
 
 Written with explicit 6x6 matrices (M, C_RB, C_A with the Munk entries zeroed by index, as in
 Fossen's remus100), numpy throughout, and none of the package's helpers for what it checks: its
-own rotation and quaternion kinematics (DESIGN.md 3), wind axes built from the apparent velocity,
+own rotation and quaternion kinematics (:doc:`/physics/frames_and_state`), wind axes built from the apparent velocity,
 the response surface evaluated from its stored tensor with its own Legendre polynomials, its own
 flow (tide, shear, and the turbulence's mode sum from the flow's mode data, advected by the
 displacement it integrates itself), momentum theory for the turbine and quadrature for the tether's
-drag: an independent code path to the hand-expanded scalar arithmetic of ``kite_env._core.rhs``.
+drag: an independent code path to the hand-expanded scalar arithmetic of ``kite_env.plant.kernel.rhs``.
 """
 
 from __future__ import annotations
@@ -22,13 +23,13 @@ def skew(a) -> np.ndarray:
 
 
 def rotation(q) -> np.ndarray:
-    """Body to NED, ``R = I + 2 eta S(eps) + 2 S(eps)^2`` (DESIGN.md 3), of a unit quaternion."""
+    """Body to NED, ``R = I + 2 eta S(eps) + 2 S(eps)^2`` (:doc:`/physics/frames_and_state`), of a unit quaternion."""
     s = skew(q[1:4])
     return np.eye(3) + 2.0 * q[0] * s + 2.0 * s @ s
 
 
 def quaternion_rate_matrix(q) -> np.ndarray:
-    """``T(q)`` of DESIGN.md 3: ``q_dot = T(q) omega``."""
+    """``T(q)`` of :doc:`/physics/frames_and_state`: ``q_dot = T(q) omega``."""
     eta, e1, e2, e3 = q
     return 0.5 * np.array([[-e1, -e2, -e3], [eta, -e3, e2], [e3, eta, -e1], [-e2, e1, eta]])
 
@@ -80,7 +81,7 @@ def surface_numpy(surface, alpha, beta, speed, yaw_rate, rudder) -> np.ndarray:
 
 
 class ReferenceFlow:
-    """A :class:`kite_env.flow.TidalFlow`'s velocity from its parameters and mode data: the tide
+    """A :class:`kite_env.flow.tidal_flow.TidalFlow`'s velocity from its parameters and mode data: the tide
     ``s(t) = speed + amplitude sin(2 pi t / period + phase)`` towards the flood or the ebb
     direction, the power-law shear, and the frozen turbulence ``TI |U| M g(p - X)`` with ``X``
     the integral of the mean flow from 0 to t by Gauss-Legendre panels (no site tables)."""

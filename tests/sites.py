@@ -1,4 +1,4 @@
-"""Made-up site files for the tests (a record CSV and its TOML, as kite_env.site reads them)."""
+"""Made-up site files for the tests (a record CSV and its TOML, as kite_env.flow.site reads them)."""
 
 
 def write_site(tmp_path, times, heights, speed, direction=30.0, water=100.0, name="s"):

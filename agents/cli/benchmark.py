@@ -1,0 +1,99 @@
+"""Benchmark controllers on a suite of scenarios.
+
+    kite-env benchmark --agent baseline --suite full
+    kite-env benchmark --agent agents/pretrained/ppo_scratch --suite quick --out out/ppo_quick
+    kite-env benchmark --compare baseline agents/pretrained/ppo_scratch --suite full
+
+``--agent`` is ``baseline``, ``constant``, ``random`` or a saved policy (a ``model.zip``, the folder
+holding one, or a checkpoint; loaded with the statistics of the same moment by
+``agents.load_policy``). Prints a markdown table per scenario and in aggregate (the harness's
+metrics, ``kite_env.evaluation.benchmark``), and writes ``results.csv``, ``results.json``,
+``trajectories.png`` (each scenario's path on the tether sphere against the reference figure
+eight, thesis fig 8.3) and ``power_tension.png`` into ``--out`` (default
+``out/benchmark/<agent>_<suite>``); with ``--compare``, one such folder per agent under ``--out``
+(default ``out/benchmark``) and ``comparison.md`` beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from agents import BUILT_IN_AGENTS, make_agent
+from agents.cli.resources import pin_to_cpus, set_threads
+from kite_env.evaluation.benchmark import aggregate, load_suite, run_episode
+from kite_env.evaluation.report import aggregate_table, table, write
+
+
+def agent_factory(spec: str):
+    """A callable design -> agent for a built-in name, or one loaded policy for a saved model."""
+    if spec in BUILT_IN_AGENTS:
+        return lambda design: make_agent(spec, design=design)
+    try:
+        return make_agent(spec)
+    except ValueError as e:
+        raise SystemExit(f"--agent: {e}") from None
+
+
+def label(spec: str) -> str:
+    """A name for an agent: a built-in's name, a model's folder (``model.zip``) or file stem."""
+    path = Path(spec)
+    if spec in BUILT_IN_AGENTS or not path.exists():
+        return spec
+    if path.is_dir():
+        return path.name
+    return path.parent.name if path.name == "model.zip" else path.stem
+
+
+def run(spec: str, suite: str) -> list[dict]:
+    factory = agent_factory(spec)
+    return [run_episode(factory, sc, keep_trajectory=True)
+            for sc in tqdm(load_suite(suite), desc=f"{label(spec)} on {suite}", unit="scenario")]
+
+
+def benchmark(spec: str, suite: str, out: Path) -> dict:
+    """Fly one agent on the suite, print its table and write its results into ``out``; returns the
+    aggregate."""
+    results = run(spec, suite)
+    write(results, out, f"{label(spec)} on {suite}")
+    print(f"\n## {label(spec)} on {suite}\n")
+    print(table(results))
+    print(f"\nwrote {out}/ (results.csv, results.json, trajectories.png, power_tension.png)")
+    return aggregate(results)
+
+
+def compare(specs: list[str], suite: str, out_root: Path) -> dict[str, dict]:
+    """Each agent on the suite into ``out_root/<agent>_<suite>/``, and the comparison table."""
+    named = {label(spec): benchmark(spec, suite, out_root / f"{label(spec)}_{Path(suite).stem}") for spec in specs}
+    out_root.mkdir(parents=True, exist_ok=True)
+    text = f"## aggregate over {suite}\n\n{aggregate_table(named)}\n"
+    (out_root / "comparison.md").write_text(text)
+    print(f"\n{text}\nwrote {out_root / 'comparison.md'}")
+    return named
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="kite-env benchmark", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--agent", default="baseline")
+    ap.add_argument("--compare", nargs="+", metavar="AGENT", help="agents side by side")
+    ap.add_argument("--suite", default="quick", help="a suite in configs/benchmark/ or a suite file")
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
+    args = ap.parse_args(argv)
+    pin_to_cpus(args.cpu)
+    set_threads(args.threads)
+    if args.compare:
+        compare(args.compare, args.suite, args.out or Path("out/benchmark"))
+    else:
+        benchmark(args.agent, args.suite,
+                  args.out or Path("out/benchmark") / f"{label(args.agent)}_{Path(args.suite).stem}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,3 @@
+"""Reinforcement learning with Stable-Baselines3 (the ``[rl]`` extra): saved policies behind the
+agents' ``predict``, the SB3 VecEnv adapter over the native vector env, residual policies over the
+baseline, the DAgger warm start and ARS on the native vector env."""

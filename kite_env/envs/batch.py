@@ -1,0 +1,481 @@
+"""A batch of kites behind the environments: configuration, scenarios, arrays and the step.
+
+:class:`TidalKiteEnv` is a batch of one stepped by the serial kernel; :class:`TidalKiteVectorEnv`
+a batch of N stepped by the parallel kernel, so both share every line of physics, observation,
+reward and episode-end logic. Scenarios are drawn per kite from that kite's own generator, in a
+fixed order, so a vector env seeded ``s, s+1, ...`` reproduces single envs seeded the same.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+
+from kite_env._config import check_choice, check_number, merge_config
+from kite_env.design.kite_design import KiteDesign, load_design
+from kite_env.design.trim import glide_figures, loyd_power_w
+from kite_env.envs import step_kernel as _envcore
+from kite_env.envs.figure_eight import FigureEight
+from kite_env.flow.site import resolve_site
+from kite_env.flow.tidal_flow import F_SITE, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
+from kite_env.flow.turbulence import MODE_ROWS, N_MODES
+from kite_env.plant import kernel as _core
+from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
+
+
+def default_config() -> dict[str, Any]:
+    """The declarative defaults of ``TidalKite-v0``; ranges are ``[low, high]`` drawn uniformly at
+    each reset, ``None`` means "scaled to the design" as noted."""
+    return {
+        "design": "deep_green",            # name or path of a design, or a KiteDesign
+        "design_overrides": {},            # KiteDesign fields to replace, e.g. {"tether": {"length_m": 100.0}}
+        "task": "power",                   # "power" (electric power; needs a turbine) or "track" (the reference eight)
+        "control_period_s": 0.1,           # s, one env step
+        "episode_length_s": 300.0,         # s, truncation (the one episode length; max_episode_steps = this / period)
+        "flow": {
+            "speed_m_s": [1.0, 2.5],       # m/s, surface speed
+            "direction_deg": [0.0, 360.0], # deg, towards; the observation is flow-relative
+            "turbulence_intensity": [0.0, 0.1],
+            "turbulence_time_s": [5.0, 20.0],   # s, integral time scale
+            "shear_exponent": [0.0, 0.143],     # power-law exponent (1/7 at most)
+            "water_depth_m": None,         # m; None: [0.8, 1.05] x the tether sphere radius
+            "site": None,                  # a site (name in configs/sites/, path of its TOML, or a Site):
+                                           # its record replaces speed, direction, shear and water depth
+            "site_time_s": None,           # s, the record's time at the episode's start; None: the
+                                           # record's first time to its last minus the episode length
+        },
+        "start_depth_m": None,             # m below the surface; None: start height [0.35, 0.55] x radius
+        "limits": {
+            "surface_m": None,             # m, least depth below the surface; None: half the span
+            "seabed_m": None,              # m, least height above the seabed; None: 0.07 x radius
+            "margin_m": None,              # m, width of the penalised zone inside each limit; None: 0.09 x radius
+            "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
+        },
+        "stall": {
+            "alpha_deg": None,             # |alpha| beyond this (deg; None: the design's stall angle,
+                                           # KiteDesign.stall_alpha_rad, its table's lift maximum) ...
+            "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
+            "time_s": 3.0,                 # ... for this long ends the episode
+        },
+        "reward": {
+            "power": 1.0,                  # x electrical power / the power scale (task "power")
+            "scale": "rated",              # power scale: "rated" power, or "loyd": Loyd's limit of the episode's flow
+            "track": 1.0,                  # x exp(-(d/sigma)^2) (1 + cos(course error))/2 (task "track")
+            "track_sigma_deg": 3.0,        # deg
+            "depth_margin": 1.0,           # x ((zone - margin)/zone)^2 inside each limit's zone
+            "over_tension": 1.0,           # x ((T/T_break - f)/(1 - f))^2 above the fraction f
+            "tension_fraction": 0.8,
+            "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
+            "envelope": 0.3,               # per step outside the hydrodynamic table (the model is not valid there)
+            "termination": 10.0,           # once, when the episode terminates
+        },
+        "observation": {
+            "path": False,                 # the track task's path features (obs 18-20) in the task power too
+        },
+        "path": {                          # the reference figure eight (task "track", benchmark path error)
+            "width_deg": 60.0,             # azimuth span, deg
+            "height_deg": 24.0,            # elevation span, deg (reduced to fit between the limits)
+            "placement": "low",            # "low": lowest point on the floor of the band; "centre"
+        },
+    }
+
+
+# the drawn flow quantities: config key -> (TidalFlow keyword, allowed range)
+FLOW_RANGES = {
+    "speed_m_s": ("speed", 0.0, 5.0), "direction_deg": ("direction_deg", -360.0, 720.0),
+    "turbulence_intensity": ("turbulence_intensity", 0.0, 0.5),
+    "turbulence_time_s": ("turbulence_time_s", 0.1, 3600.0), "shear_exponent": ("shear_exponent", 0.0, 1.0),
+    "water_depth_m": ("water_depth_m", 5.0, 1000.0),
+}
+# TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
+FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
+              "shear_reference_height_m", "seed")
+RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
+FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
+POWER_SCALES = ("rated", "loyd")
+
+
+def has_turbine(design: KiteDesign) -> bool:
+    t = design.turbine
+    return t.count > 0 and t.diameter_m > 0.0 and t.power_coefficient > 0.0
+
+
+def episode_length_kwargs(kwargs: dict[str, Any], max_episode_steps: int | None) -> dict[str, Any]:
+    """Env keywords with ``max_episode_steps`` (control periods, gymnasium's name) turned into the
+    one episode length, ``episode_length_s``; both given and unequal is an error."""
+    if max_episode_steps is None:
+        return kwargs
+    steps = int(check_number("max_episode_steps", max_episode_steps, 1, 1e9))
+    if steps != max_episode_steps:
+        raise ValueError(f"max_episode_steps: expected a whole number of steps, got {max_episode_steps!r}")
+    cfg = kwargs.get("config") or {}
+    dt = float(kwargs.get("control_period_s", cfg.get("control_period_s", default_config()["control_period_s"])))
+    length = steps * dt
+    given = kwargs.get("episode_length_s", cfg.get("episode_length_s"))
+    if given is not None and abs(float(given) - length) > 1e-9 * max(length, 1.0):
+        raise ValueError(f"max_episode_steps: {steps} steps of {dt} s are {length} s, but episode_length_s is "
+                         f"{given}: give one of them")
+    return {**kwargs, "episode_length_s": length}
+
+
+def depth_limits(design: KiteDesign, limits: dict) -> tuple[float, float, float]:
+    """``(surface_m, seabed_m, margin_m)`` of a ``limits`` config for a design (None: scaled)."""
+    radius = design.sphere_radius_m
+    surface = check_number("limits.surface_m", 0.5 * design.reference_span_m if limits["surface_m"] is None
+                           else limits["surface_m"], 0.0, 1000.0)
+    seabed = check_number("limits.seabed_m", 0.07 * radius if limits["seabed_m"] is None else limits["seabed_m"],
+                          0.0, 1000.0)
+    margin = check_number("limits.margin_m", 0.09 * radius if limits["margin_m"] is None else limits["margin_m"],
+                          0.0, 1000.0, lo_open=True)
+    return surface, seabed, margin
+
+
+def reference_path(design: KiteDesign, water_depth_m: float, limits: dict, path: dict) -> FigureEight:
+    """The reference figure eight of a kite of ``design`` in water of this depth, for a config's
+    ``limits`` and ``path`` tables."""
+    surface, seabed, margin = depth_limits(design, limits)
+    return FigureEight.fitted(design.sphere_radius_m, water_depth_m, surface, seabed, margin, *check_path(path))
+
+
+def check_path(path: dict) -> tuple[float, float, str]:
+    """Width (deg), height (deg) and placement of a config's ``path`` table."""
+    return (check_number("path.width_deg", path["width_deg"], 1.0, 170.0),
+            check_number("path.height_deg", path["height_deg"], 0.5, 80.0),
+            check_choice("path.placement", path["placement"], ("low", "centre")))
+
+
+def _check_range(field: str, value, lo: float, hi: float) -> tuple[float, float]:
+    if isinstance(value, int | float):
+        value = [value, value]
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ValueError(f"{field}: expected [low, high] or a number, got {value!r}")
+    a = check_number(f"{field}[0]", value[0], lo, hi)
+    b = check_number(f"{field}[1]", value[1], lo, hi)
+    if b < a:
+        raise ValueError(f"{field}: low {a} exceeds high {b}")
+    return a, b
+
+
+class KiteBatch:
+    """N kites of one design with per-kite flows, flat arrays for the compiled step."""
+
+    def __init__(self, n: int, config: dict[str, Any] | None = None, **kwargs):
+        cfg = merge_config(default_config(), config, "TidalKite-v0", FREE_CONFIG_KEYS)
+        cfg = merge_config(cfg, kwargs, "TidalKite-v0", FREE_CONFIG_KEYS)
+        self.n = int(n)
+        if self.n < 1:
+            raise ValueError(f"num_envs: must be at least 1, got {n}")
+        self.config = cfg
+        self._site_files: dict = {}                        # sites read from files, by the name given
+        self.set_design(cfg["design"], cfg["design_overrides"])
+
+    # --- configuration --------------------------------------------------------------------------
+    def set_design(self, design, overrides=None) -> None:
+        """Rebuild the batch for a design (a name, a path or a KiteDesign) with ``overrides`` of its
+        fields; every kite needs a reset afterwards."""
+        cfg = self.config
+        if not isinstance(overrides or {}, dict):
+            raise ValueError(f"design_overrides: expected a mapping of KiteDesign fields, got {overrides!r}")
+        self.design = load_design(design, **(overrides or {}))
+        cfg["design"] = design
+        d = self.design
+        radius = d.sphere_radius_m
+        self.task = check_choice("task", cfg["task"], ("power", "track"))
+        if self.task == "power" and not has_turbine(d):
+            raise ValueError(f"task: 'power' needs a design with a turbine; {d.name} has none "
+                             "(turbine count, diameter_m or power_coefficient is 0): use task='track'")
+        self.dt = check_number("control_period_s", cfg["control_period_s"], 0.01, 1.0)
+        self.episode_length_s = check_number("episode_length_s", cfg["episode_length_s"], self.dt, 1e6)
+        self.max_steps = int(round(self.episode_length_s / self.dt))
+        f = cfg["flow"]
+        water_default = [0.8 * radius, 1.05 * radius]
+        self.flow_ranges = {k: _check_range(f"flow.{k}", water_default if (k == "water_depth_m" and f[k] is None)
+                                            else f[k], lo, hi) for k, (_, lo, hi) in FLOW_RANGES.items()}
+        self.start_depth_range = None if cfg["start_depth_m"] is None else \
+            _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
+        self.surface_limit, self.seabed_limit, self.margin = depth_limits(d, cfg["limits"])
+        self.max_twist_turns = check_number("limits.twist_turns", cfg["limits"]["twist_turns"], 0.0, 1000.0,
+                                            lo_open=True)
+        st = cfg["stall"]
+        rw = cfg["reward"]
+        for k, v in rw.items():
+            if k != "scale":
+                check_number(f"reward.{k}", v, 0.0, 1e6)
+        self.power_scale = check_choice("reward.scale", rw["scale"], POWER_SCALES)
+        self._glide = glide_figures(d) if self.power_scale == "loyd" and self.task == "power" else None
+        check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
+        check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
+        check_path(cfg["path"])
+
+        # no seabed contact: an episode ends at the seabed limit, above it
+        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
+        self.prm = self.plant.prm
+        self.hydro_arrays = self.plant.hydro_arrays
+        ep = np.zeros(_envcore.E_SIZE)
+        ep[_envcore.E_DT] = self.dt
+        ep[_envcore.E_MAX_STEPS] = self.max_steps
+        ep[_envcore.E_SURFACE] = self.surface_limit
+        ep[_envcore.E_SEABED] = self.seabed_limit
+        ep[_envcore.E_ZONE] = self.margin
+        ep[_envcore.E_STALL_ALPHA] = d.stall_alpha_rad if st["alpha_deg"] is None else \
+            math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
+        ep[_envcore.E_STALL_SPEED] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
+        ep[_envcore.E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
+        ep[_envcore.E_TENSION_FRAC] = rw["tension_fraction"]
+        ep[_envcore.E_W_POWER] = rw["power"]
+        ep[_envcore.E_W_DEPTH] = rw["depth_margin"]
+        ep[_envcore.E_W_TENSION] = rw["over_tension"]
+        ep[_envcore.E_W_RATE] = rw["rudder_rate"]
+        ep[_envcore.E_W_TERMINAL] = rw["termination"]
+        ep[_envcore.E_W_TRACK] = rw["track"]
+        ep[_envcore.E_TASK] = 1.0 if self.task == "track" else 0.0
+        ep[_envcore.E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
+        ep[_envcore.E_MAX_TWIST] = 2.0 * math.pi * self.max_twist_turns
+        ep[_envcore.E_W_ENVELOPE] = rw["envelope"]
+        observe_path = cfg["observation"]["path"]
+        if not isinstance(observe_path, bool):
+            raise ValueError(f"observation.path: expected true or false, got {observe_path!r}")
+        ep[_envcore.E_OBS_PATH] = 1.0 if observe_path else 0.0
+        self.ep = ep
+        self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" or observe_path else _envcore.O_POWER_SIZE
+        n = self.n
+        self.kites = np.zeros((n, _envcore.KS_SIZE))
+        self.kites[:, _envcore.KS_X + 9] = 1.0
+        self.rows = np.zeros((n, FLOW_ROW_SIZE))
+        self.modes = np.zeros((n, MODE_ROWS, N_MODES))
+        self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[0])))
+        self.aux = np.zeros((n, _core.A_SIZE))
+        self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
+        self.info_buf = np.zeros((n, _envcore.I_SIZE))
+        self.rewards = np.zeros(n)
+        self.ends = np.zeros(n, dtype=np.int64)
+        self.truncs = np.zeros(n, dtype=np.bool_)
+        self.flows: list[TidalFlow | None] = [None] * n
+        self.paths: list[FigureEight | None] = [None] * n
+        self.sites: list = []                              # the sites flown, by their index in site_arrays
+        self.site_arrays = empty_site_arrays()             # their records stacked for the kernels
+        self._site = self.resolve_site(f["site"], "flow.site")
+        self._site_time_range = None if f["site_time_s"] is None else \
+            _check_range("flow.site_time_s", f["site_time_s"], 0.0, 1e9)
+        if self._site is not None:
+            self.site_time_range(self._site)              # checked against the record now
+
+    @property
+    def radius_m(self) -> float:
+        return self.design.sphere_radius_m
+
+    def reference_path(self, water_depth_m: float) -> FigureEight:
+        """The reference figure eight of a kite in water of this depth."""
+        return reference_path(self.design, water_depth_m, self.config["limits"], self.config["path"])
+
+    # --- sites ----------------------------------------------------------------------------------
+    def resolve_site(self, spec, field: str):
+        """:func:`kite_env.flow.site.resolve_site`, with the sites given by name read once per batch."""
+        if not isinstance(spec, str):
+            return resolve_site(spec, field)
+        if spec not in self._site_files:
+            self._site_files[spec] = resolve_site(spec, field)
+        return self._site_files[spec]
+
+    def site_time_range(self, site) -> tuple[float, float]:
+        """The record times an episode may start at: the configured range, within the record."""
+        first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+        if self._site_time_range is None:
+            return first, max(first, last - self.episode_length_s)
+        lo, hi = self._site_time_range
+        for end, value in (("low", lo), ("high", hi)):
+            if not first <= value <= last:
+                raise ValueError(f"flow.site_time_s: {end} {value} is outside site {site.name!r}'s record; "
+                                 f"allowed range [{first}, {last}]")
+        return lo, hi
+
+    def site_index(self, site) -> int:
+        """The index of ``site`` in :attr:`site_arrays`, stacking its record there if it is new."""
+        for k, known in enumerate(self.sites):
+            if known is site:
+                return k
+        self.sites.append(site)
+        nt = max(s.table.time_s.size for s in self.sites)
+        nh = max(s.table.height_m.size for s in self.sites)
+        stacked = [s.table.kernel_arrays(nt, nh) for s in self.sites]
+        self.site_arrays = tuple(np.concatenate(parts) for parts in zip(*stacked, strict=True))
+        return len(self.sites) - 1
+
+    # --- scenarios ------------------------------------------------------------------------------
+    def draw_scenario(self, rng: np.random.Generator, options: dict | None = None) -> dict[str, Any]:
+        """Flow and start depth drawn from the configured ranges; ``options`` fix parts of them.
+
+        ``options["flow"]`` fixes the flow quantities it names, by the constructor's names
+        (``speed_m_s``, ``direction_deg``, ...; ``speed`` as TidalFlow calls it) or TidalFlow's keywords
+        that are never drawn (``amplitude``, ``period_s``, ``phase_deg``, ``ebb_direction_deg``,
+        ``shear_reference_height_m``, ``seed`` of the turbulence); the rest is drawn.
+        ``options["start_depth_m"]`` (or ``"depth"``) fixes the start depth, m below the surface.
+        ``options["flow"]["site"]`` (a site's name, path or Site; None: none) and ``"site_time_s"``
+        replace the constructor's site and fix the record's time at the start.
+        Every draw is made whatever the options, in a fixed order, so a generator's stream does not
+        depend on which parts a caller fixed; with a site, one more draw follows, the record's time.
+        """
+        options = dict(options or {})
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {sorted(RESET_OPTIONS)}")
+        r = self.flow_ranges
+        drawn = {FLOW_RANGES[k][0]: float(rng.uniform(*r[k])) for k in FLOW_RANGES}
+        height_fraction = float(rng.uniform(0.35, 0.55))
+        depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
+        drawn["seed"] = int(rng.integers(0, 2**31 - 1))
+        given = options.get("flow") or {}
+        if not isinstance(given, dict):
+            raise ValueError(f"reset options flow: expected a mapping, got {given!r}")
+        given = dict(given)
+        site = self.resolve_site(given.pop("site"), "reset options flow.site") if "site" in given else self._site
+        site_time = given.pop("site_time_s", None)
+        fixed = _fixed_flow(given)
+        if site is not None:
+            lo, hi = self.site_time_range(site)
+            drawn_time = float(rng.uniform(lo, hi))
+            first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+            start = drawn_time if site_time is None else \
+                check_number("reset options flow.site_time_s", site_time, first, last)
+            if "water_depth_m" in fixed:
+                raise ValueError("reset options flow.water_depth_m: a site sets the water depth; give one of them")
+            fixed.update(site=site.table, site_start_s=start, water_depth_m=site.water_depth_m)
+        elif site_time is not None:
+            raise ValueError("reset options flow.site_time_s: a record time needs a site (flow.site)")
+        flow = TidalFlow.from_config({**drawn, **fixed})
+        water = flow.water_depth_m
+        depth = _one_of(options, "start_depth_m", "depth", "reset options")
+        if depth is not None:
+            depth = check_number("reset options start_depth_m", depth, 0.0, water, lo_open=True, hi_open=True)
+        elif depth_draw is not None:
+            depth = depth_draw
+        else:
+            depth = water - height_fraction * self.radius_m
+        return {"flow": flow, "depth": depth, "site": site}
+
+    def power_reference_w(self, path: FigureEight, row: np.ndarray, site: tuple) -> float:
+        """The power that earns ``reward.power`` per step: the rated power, or (``reward.scale``
+        "loyd") Loyd's limit at the mean flow speed at the centre of the kite's reference figure
+        eight at the start (one number per episode, so the best policy of an episode is the same
+        under either scale; at least a thousandth of the rated power, for slack water). ``row`` and
+        ``site``: the kite's flow arrays."""
+        if self._glide is None:
+            return float(self.design.turbine.rated_power_w)
+        height = self.radius_m * math.sin(path.params[1])
+        speed = float(mean_flow_t(0.0, -height, row, *site)[6])
+        return max(float(loyd_power_w(self.design, speed, self._glide)), 1e-3 * self.design.turbine.rated_power_w)
+
+    def reset_kite(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
+        sc = self.draw_scenario(rng, options)
+        flow, depth = sc["flow"], sc["depth"]
+        row, modes, *_ = flow.arrays()
+        self.rows[i] = row
+        self.rows[i, F_SITE] = -1.0 if sc["site"] is None else self.site_index(sc["site"])
+        row = self.rows[i]
+        self.modes[i] = modes
+        x0 = initial_state(self.design, flow, depth)
+        ks = self.kites[i]
+        path = self.reference_path(flow.water_depth_m)
+        ks[:] = 0.0
+        ks[_envcore.KS_X:_envcore.KS_X + 13] = x0
+        self.ends[i] = _envcore.END_NONE
+        self.truncs[i] = False
+        self.rewards[i] = 0.0
+        ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
+        ks[_envcore.KS_POWER_REF] = self.power_reference_w(path, row, self.site_arrays)
+        self.flows[i] = flow
+        self.paths[i] = path
+        self.info_buf[i] = 0.0
+        self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
+                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+
+    def set_state(self, i: int, x) -> None:
+        """Put kite ``i`` (after its reset) in the plant state ``x`` (body velocity, NED position, body
+        rates, quaternion; normalised) at its current time and rudder, and refresh its loads,
+        observation and info; its tether twist counts from here. For constructed states (tests,
+        what-if studies)."""
+        if self.flows[i] is None:
+            raise ValueError(f"set_state: kite {i} has not been reset")
+        x = check_state(x)
+        x[9:13] /= np.linalg.norm(x[9:13])
+        self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
+        self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
+        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
+                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+
+    # --- stepping -------------------------------------------------------------------------------
+    def step(self, actions: np.ndarray, parallel: bool) -> None:
+        kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
+        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, *self.site_arrays, self.ep,
+               self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+
+    def single_step_args(self) -> tuple:
+        """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""
+        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], *self.site_arrays, self.ep,
+                self.work[0], self.aux[0], self.obs[0], self.info_buf[0])
+
+    # --- information ----------------------------------------------------------------------------
+    def info(self, i: int) -> dict[str, Any]:
+        """The info of kite ``i`` (python scalars), from the row the kernel wrote."""
+        row = self.info_buf[i].tolist()
+        out = dict(zip(_envcore.INFO_KEYS, row, strict=False))
+        out["hydro_envelope_exceeded"] = row[_envcore.I_CLAMPED] != 0.0
+        out.update(zip(_envcore.REWARD_KEYS, row[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
+        out["power_reference_w"] = row[_envcore.I_POWER_REF]
+        out["termination_reason"] = _envcore.END_REASONS[self.ends[i]]
+        out["truncation_reason"] = _envcore.TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
+        return out
+
+    def infos(self) -> dict[str, np.ndarray]:
+        """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
+        copy of the rows the kernel wrote (no array is shared with the batch)."""
+        columns = self.info_buf.T.copy()               # a key's values contiguous
+        out = dict(zip(_envcore.INFO_KEYS, columns, strict=False))
+        out["hydro_envelope_exceeded"] = columns[_envcore.I_CLAMPED] != 0.0
+        out.update(zip(_envcore.REWARD_KEYS, columns[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
+        out["power_reference_w"] = columns[_envcore.I_POWER_REF]
+        out["termination_reason"] = _END_REASONS[self.ends]
+        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == _envcore.END_NONE)).astype(np.intp)]
+        out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
+        return out
+
+    def copy_config(self) -> dict[str, Any]:
+        return copy.deepcopy(self.config)
+
+
+_END_REASONS = np.array(_envcore.END_REASONS, dtype=object)
+_TRUNCATION_REASONS = np.array(["", _envcore.TRUNCATION_REASON], dtype=object)
+_INFO_MASK_KEYS = tuple(f"_{k}" for k in (*_envcore.INFO_KEYS, "hydro_envelope_exceeded", *_envcore.REWARD_KEYS,
+                                          "power_reference_w", "termination_reason", "truncation_reason"))
+
+
+def _one_of(options: dict, name: str, alias: str, where: str):
+    """``options[name]`` or its alias, not both."""
+    if name in options and alias in options:
+        raise ValueError(f"{where}: give {name!r} or its alias {alias!r}, not both")
+    return options.get(name, options.get(alias))
+
+
+def _fixed_flow(given: dict) -> dict[str, Any]:
+    """TidalFlow keywords of a reset's ``options["flow"]`` (see :meth:`KiteBatch.draw_scenario`)."""
+    if not isinstance(given, dict):
+        raise ValueError(f"reset options flow: expected a mapping, got {given!r}")
+    aliases = {flow_key: key for key, (flow_key, _, _) in FLOW_RANGES.items() if flow_key != key}
+    allowed = sorted(FLOW_RANGES) + sorted(aliases) + list(FLOW_FIXED) + ["site", "site_time_s"]
+    out = {}
+    for key, value in given.items():
+        name = aliases.get(key, key)
+        if name in FLOW_RANGES:
+            if name != key and name in given:
+                raise ValueError(f"reset options flow: give {name!r} or its alias {key!r}, not both")
+            flow_key, lo, hi = FLOW_RANGES[name]
+            out[flow_key] = check_number(f"reset options flow.{key}", value, lo, hi)
+        elif key in FLOW_FIXED:
+            out[key] = value
+        else:
+            raise ValueError(f"reset options flow: unknown key {key!r}; allowed: {allowed}")
+    return out

@@ -1,0 +1,7 @@
+"""The plant: the compiled right-hand side and RK4 batched over kites (:mod:`kite_env.plant.kernel`),
+its component models (rotor, tether, seabed contact), the plant object and closed-loop simulation."""
+
+from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, initial_state
+from kite_env.plant.simulation import Trajectory, simulate
+
+__all__ = ["KitePlant", "FORCE_SOURCES", "initial_state", "Trajectory", "simulate"]

@@ -1,0 +1,330 @@
+"""Tidal flow: tide, flood/ebb directions, shear, frozen turbulence, site tables."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kite_env.flow.tidal_flow import SiteTable, TidalFlow, flow_eval_t
+from kite_env.flow.turbulence import KE_TIMES_L, N_MODES, SCRATCH_SIZE, energy_spectrum_shape
+
+
+def at_height(h):
+    return np.array([0.0, 0.0, -h])
+
+
+def test_steady_flow_speed_and_direction():
+    flow = TidalFlow(speed=1.8, direction_deg=90.0, water_depth_m=80.0)
+    np.testing.assert_allclose(flow.velocity(12.0, at_height(30.0)), [0.0, 1.8, 0.0], atol=1e-15)
+    assert flow.mean_direction_rad() == pytest.approx(math.pi / 2)
+
+
+def test_tide_switches_between_flood_and_ebb_directions():
+    flow = TidalFlow(speed=0.0, amplitude=2.0, period_s=1000.0, direction_deg=30.0, ebb_direction_deg=200.0)
+    flood = flow.velocity(250.0, at_height(50))          # s = +2
+    ebb = flow.velocity(750.0, at_height(50))            # s = -2
+    np.testing.assert_allclose(flood, 2.0 * np.array([math.cos(math.radians(30)), math.sin(math.radians(30)), 0]),
+                               atol=1e-12)
+    np.testing.assert_allclose(ebb, 2.0 * np.array([math.cos(math.radians(200)), math.sin(math.radians(200)), 0]),
+                               atol=1e-12)
+    assert np.linalg.norm(flow.velocity(500.0, at_height(50))) < 1e-12      # slack water
+
+
+def test_power_law_shear_with_height():
+    flow = TidalFlow(speed=2.0, shear_exponent=1 / 7, water_depth_m=100.0)
+    for h in (5.0, 25.0, 50.0, 99.0):
+        assert np.linalg.norm(flow.velocity(0.0, at_height(h))) == pytest.approx(2.0 * (h / 100.0) ** (1 / 7))
+    assert np.linalg.norm(flow.velocity(0.0, at_height(150.0))) == pytest.approx(2.0)   # held at the surface
+    ref = TidalFlow(speed=2.0, shear_exponent=1 / 7, shear_reference_height_m=40.0, water_depth_m=100.0)
+    assert np.linalg.norm(ref.velocity(0.0, at_height(40.0))) == pytest.approx(2.0)
+
+
+def local_components(flow, t, p):
+    """Turbulent part of the flow in the local mean axes (longitudinal, lateral, down)."""
+    u = flow.mean_velocity(t, p)
+    c, s = u[0] / np.linalg.norm(u), u[1] / np.linalg.norm(u)
+    d = flow.velocity(t, p) - u
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_measured_turbulence_intensity_matches_the_request(seed):
+    """At a fixed point (the field sweeping past) and over space at a fixed time, the standard
+    deviations are the requested intensity times 1 : 0.75 : 0.56, within 5 % for every seed (the
+    amplitudes' whitening makes each realisation's intensity exact, up to the sampling of a finite
+    record; without it, single seeds miss by 10-15 %)."""
+    speed, ti = 1.5, 0.1
+    flow = TidalFlow(speed=speed, direction_deg=40.0, turbulence_intensity=ti, turbulence_time_s=8.0, seed=seed)
+    want = ti * speed * np.array([1.0, 0.75, 0.56])
+    series = np.array([local_components(flow, t, at_height(50.0)) for t in np.arange(0.0, 40000.0, 2.0)])
+    np.testing.assert_allclose(series.std(axis=0), want, rtol=0.05)
+    np.testing.assert_allclose(series.mean(axis=0), 0.0, atol=0.1 * ti * speed)
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-3000.0, 3000.0, (20000, 3))
+    points[:, 2] = -50.0
+    space = np.array([local_components(flow, 100.0, p) for p in points])
+    np.testing.assert_allclose(space.std(axis=0), want, rtol=0.05)
+
+
+def test_frozen_field_is_advected_with_the_local_mean_flow():
+    """``velocity(t + dt, p + U dt) == velocity(t, p)`` with U the mean flow at p's height (shear:
+    each height moves at its own speed); and the field does vary in space."""
+    flow = TidalFlow(speed=1.8, direction_deg=120.0, shear_exponent=1 / 7, turbulence_intensity=0.1,
+                     turbulence_time_s=10.0, seed=4, water_depth_m=100.0)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        p = np.array([rng.uniform(-200, 200), rng.uniform(-200, 200), -rng.uniform(5.0, 95.0)])
+        t, dt = rng.uniform(0.0, 300.0), rng.uniform(0.1, 100.0)
+        u = flow.mean_velocity(t, p)
+        np.testing.assert_allclose(flow.velocity(t + dt, p + u * dt), flow.velocity(t, p), rtol=0, atol=1e-11)
+        # a kite crossing the field sees it change: 20 m crosswind is about one integral length
+        cross = np.cross(u / np.linalg.norm(u), [0.0, 0.0, 1.0]) * 20.0
+        assert np.linalg.norm(flow.velocity(t, p + cross) - flow.velocity(t, p)) > 1e-3
+
+
+def advection_by_quadrature(flow, t, p, t0=0.0, panels=4000, kinks=()):
+    """``int_t0^t U(tau, h) dtau`` by Gauss-Legendre panels over the mean velocity, with panel edges
+    also at the ``kinks`` (times where the velocity's slope jumps)."""
+    x, w = np.polynomial.legendre.leggauss(8)
+    edges = np.union1d(np.linspace(t0, t, panels + 1), [k for k in kinks if t0 < k < t])
+    total = np.zeros(3)
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        for xi, wi in zip(x, w, strict=True):
+            total += 0.5 * (b - a) * wi * flow.mean_velocity(0.5 * (b - a) * xi + 0.5 * (a + b), p)
+    return total
+
+
+SITE = SiteTable(np.array([0.0, 100.0, 250.0]), np.array([0.0, 30.0, 80.0]),
+                 np.array([[1.0, 1.4, 1.6], [0.5, 0.9, 1.2], [-0.2, 0.1, 0.3]]) ** 2,
+                 np.array([[10.0, 12.0, 14.0], [20.0, 25.0, 30.0], [180.0, 185.0, 190.0]]))
+
+ADVECTED = {
+    "steady sheared": dict(speed=1.4, direction_deg=20.0, shear_exponent=0.12),
+    "tide keeping its sign": dict(speed=1.2, amplitude=0.6, period_s=500.0, phase_deg=40.0, direction_deg=70.0),
+    "tide through slack, own ebb direction": dict(speed=0.4, amplitude=1.3, period_s=400.0, phase_deg=-30.0,
+                                                  direction_deg=10.0, ebb_direction_deg=230.0, shear_exponent=0.1),
+    "site table": dict(site=SITE, water_depth_m=80.0),
+    "site table from a later record time": dict(site=SITE, site_start_s=130.0, water_depth_m=80.0),
+}
+
+
+@pytest.mark.parametrize("case", list(ADVECTED))
+def test_advection_is_the_time_integral_of_the_mean_flow(case):
+    """The closed forms of the water's displacement (tide through its zero crossings, site table
+    segments and the held ends) against quadrature of the mean velocity."""
+    flow = TidalFlow(turbulence_intensity=0.05, seed=1, **ADVECTED[case])
+    kinks = SITE.time_s - flow.site_start_s if flow.site is not None else ()
+    for t in (37.0, 333.3, 1234.5):
+        p = at_height(44.0)
+        want = advection_by_quadrature(flow, t, p, kinks=kinks)      # to about 5e-9 where |U| has kinks (slack water)
+        np.testing.assert_allclose(flow.advection_m(t, p), want, rtol=0, atol=2e-8 * np.linalg.norm(want))
+
+
+def test_frozen_field_through_a_changing_tide():
+    """The unit field moves with the water through a tide whose speed changes: what passes p at
+    t1 passes p + X(t2) - X(t1) at t2, scaled by the intensity's share of the mean speed."""
+    flow = TidalFlow(speed=1.2, amplitude=0.6, period_s=600.0, direction_deg=70.0, shear_exponent=1 / 7,
+                     turbulence_intensity=0.1, turbulence_time_s=8.0, seed=9, water_depth_m=100.0)
+    p1 = np.array([30.0, -40.0, -60.0])
+    for t1, t2 in ((10.0, 90.0), (100.0, 250.0), (260.0, 400.0)):
+        p2 = p1 + flow.advection_m(t2, p1) - flow.advection_m(t1, p1)
+        g1 = (flow.velocity(t1, p1) - flow.mean_velocity(t1, p1)) / np.linalg.norm(flow.mean_velocity(t1, p1))
+        g2 = (flow.velocity(t2, p2) - flow.mean_velocity(t2, p2)) / np.linalg.norm(flow.mean_velocity(t2, p2))
+        np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-11)
+        assert np.linalg.norm(g1) > 1e-3
+
+
+def pooled_correlation(separation_m, length_m, seeds=range(12), pairs=1500):
+    """Correlation of the longitudinal component between points ``separation_m`` apart (random
+    directions), pooled over seeds: the ensemble statistic."""
+    a_all, b_all = [], []
+    for seed in seeds:
+        flow = TidalFlow(speed=1.5, turbulence_intensity=0.1, turbulence_length_m=length_m, seed=seed,
+                         water_depth_m=1000.0)
+        rng = np.random.default_rng(100 + seed)
+        for _ in range(pairs):
+            p = rng.uniform(-5000.0, 5000.0, 3)
+            p[2] = -500.0 + rng.uniform(-100.0, 100.0)
+            d = rng.normal(size=3)
+            q = p + separation_m * d / np.linalg.norm(d)
+            a_all.append(flow.velocity(0.0, p)[0] - 1.5)
+            b_all.append(flow.velocity(0.0, q)[0] - 1.5)
+    return float(np.corrcoef(a_all, b_all)[0, 1])
+
+
+def test_points_several_integral_lengths_apart_are_uncorrelated():
+    length = 12.0
+    assert pooled_correlation(0.05 * length, length) > 0.95       # the test can see correlation
+    assert abs(pooled_correlation(5.0 * length, length)) < 0.05
+
+
+def test_integral_length_of_the_ensemble_is_the_requested_one():
+    """The longitudinal correlation along the mean flow, averaged over seeds and integrated over
+    20 integral lengths (each mode's ``int cos(k_x r) dr = sin(k_x R) / k_x``), gives the length."""
+    length, reach = 12.0, 20.0 * 12.0
+    estimates = []
+    for seed in range(1000):
+        flow = TidalFlow(speed=1.5, turbulence_intensity=0.1, turbulence_length_m=length, seed=seed)
+        m = flow.modes
+        kx, ax = m[0], m[4]
+        estimates.append(np.sum(0.5 * ax**2 * np.sin(kx * reach) / kx) / np.sum(0.5 * ax**2))
+    assert np.mean(estimates) == pytest.approx(length, rel=0.1)
+
+
+def test_spectrum_constant_is_the_truncated_von_karman_integral_length():
+    """``k_e L`` from the kept band of the spectrum, recomputed here by its own quadrature; the
+    untruncated von Karman value is 0.7468."""
+    from kite_env.flow.turbulence import Y_HI, Y_LO
+
+    y = np.geomspace(Y_LO, Y_HI, 200001)
+    e = energy_spectrum_shape(y)
+    ratio = np.trapezoid(e / y, y) / np.trapezoid(e, y)
+    assert KE_TIMES_L == pytest.approx(0.75 * math.pi * ratio, rel=1e-6)
+    y = np.geomspace(1e-4, 1e6, 400001)
+    e = energy_spectrum_shape(y)
+    assert 0.75 * math.pi * np.trapezoid(e / y, y) / np.trapezoid(e, y) == pytest.approx(0.7468, abs=2e-4)
+
+
+def test_turbulence_is_reproducible_from_its_seed():
+    a = TidalFlow(speed=1.5, turbulence_intensity=0.1, seed=11)
+    b = TidalFlow(speed=1.5, turbulence_intensity=0.1, seed=11)
+    c = TidalFlow(speed=1.5, turbulence_intensity=0.1, seed=12)
+    p = np.array([12.0, -7.0, -40.0])
+    late_first = b.velocity(2500.3, p)
+    np.testing.assert_array_equal(a.velocity(2500.3, p), late_first)
+    np.testing.assert_array_equal(a.velocity(10.0, p), b.velocity(10.0, p))
+    np.testing.assert_array_equal(a.modes, b.modes)
+    assert a.modes.shape == (7, N_MODES)
+    assert not np.allclose(a.velocity(10.0, p), c.velocity(10.0, p))
+
+
+RATE_FLOWS = {
+    "site table": dict(site=SITE, turbulence_intensity=0.08, seed=2, water_depth_m=80.0),
+    "tide, shear, turbulence": dict(speed=1.2, amplitude=0.8, period_s=700.0, phase_deg=20.0, direction_deg=70.0,
+                                    shear_exponent=0.15, turbulence_intensity=0.1, turbulence_time_s=6.0, seed=5,
+                                    water_depth_m=90.0),
+    "ebb phase, laminar": dict(speed=0.4, amplitude=1.2, period_s=600.0, direction_deg=20.0,
+                               ebb_direction_deg=215.0, shear_exponent=0.1, water_depth_m=90.0),
+    "ebb phase, turbulent": dict(speed=0.4, amplitude=1.2, period_s=600.0, direction_deg=20.0,
+                                 ebb_direction_deg=215.0, shear_exponent=0.1, turbulence_intensity=0.1,
+                                 turbulence_time_s=6.0, seed=3, water_depth_m=90.0),
+}
+# (t, p): for the ebb cases all in the ebb phase, where 0.4 + 1.2 sin(2 pi t / 600) < 0
+RATE_POINTS = ((400.0, (15.0, -8.0, -22.1)), (450.4, (-30.0, 44.0, -55.5)), (520.9, (60.0, 5.0, -61.7)))
+
+
+@pytest.mark.parametrize("case", list(RATE_FLOWS))
+def test_analytic_rates_match_finite_differences(case):
+    """The rate along a path, ``dv/dt + (p_dot . grad) v``, against central differences in time
+    (``p_dot = 0``) and along each axis (unit ``p_dot``, minus the time part)."""
+    flow = TidalFlow(**RATE_FLOWS[case])
+    arrays = flow.arrays()
+    scratch = np.empty(SCRATCH_SIZE)
+    eps = 1e-5
+
+    def v(t, p):
+        return np.array(flow_eval_t(t, p[0], p[1], p[2], 0.0, 0.0, 0.0, *arrays, scratch)[:3])
+
+    for t, p in RATE_POINTS:
+        p = np.array(p)
+        if case.startswith("ebb"):
+            assert 0.4 + 1.2 * math.sin(2.0 * math.pi * t / 600.0) < -0.3
+        d_t = (v(t + eps, p) - v(t - eps, p)) / (2 * eps)
+        scale = np.abs(d_t).max() + 1e-3
+        np.testing.assert_allclose(flow.rate(t, p, np.zeros(3)), d_t, rtol=1e-6, atol=1e-6 * scale)
+        for axis in range(3):
+            e = np.zeros(3)
+            e[axis] = 1.0
+            d_x = (v(t, p + eps * e) - v(t, p - eps * e)) / (2 * eps)
+            np.testing.assert_allclose(flow.rate(t, p, e) - flow.rate(t, p, np.zeros(3)), d_x, rtol=1e-6,
+                                       atol=1e-6 * (np.abs(d_x).max() + 1e-3))
+        path = np.array([8.0, -5.0, 1.5])
+        d_path = (v(t + eps, p + eps * path) - v(t - eps, p - eps * path)) / (2 * eps)
+        np.testing.assert_allclose(flow.rate(t, p, path), d_path, rtol=1e-6, atol=1e-6 * np.abs(d_path).max())
+
+
+def test_site_table_interpolates_bilinearly(tmp_path):
+    path = tmp_path / "site.csv"
+    rows = ["time_s,height_m,speed_m_s,direction_deg"]
+    for t in (0.0, 600.0):
+        for h in (10.0, 60.0):
+            rows.append(f"{t},{h},{1.0 + t / 600.0 + h / 100.0},{90.0}")
+    path.write_text("\n".join(rows) + "\n")
+    flow = TidalFlow(site=SiteTable.read_csv(path), water_depth_m=70.0)
+    np.testing.assert_allclose(flow.velocity(600.0, at_height(60.0)), [0.0, 2.6, 0.0], atol=1e-12)
+    np.testing.assert_allclose(flow.velocity(300.0, at_height(35.0)), [0.0, 1.85, 0.0], atol=1e-12)
+
+
+def test_a_site_record_read_from_its_start_time():
+    """Episode time t reads the record at site_start_s + t (bilinear, checked with np.interp on the
+    table itself), and before and beyond the record the flow holds its first and last values."""
+    flow = TidalFlow(site=SITE, site_start_s=130.0, water_depth_m=80.0)
+    rad = np.radians(SITE.direction_deg)
+    north, east = SITE.speed_m_s * np.cos(rad), SITE.speed_m_s * np.sin(rad)
+
+    def bilinear(comp, t_rec, h):
+        by_height = [np.interp(t_rec, SITE.time_s, comp[:, j]) for j in range(SITE.height_m.size)]
+        return np.interp(h, SITE.height_m, by_height)
+
+    for t, h in ((0.0, 44.0), (50.0, 10.0), (119.0, 70.0), (200.0, 5.0)):
+        want = [bilinear(north, 130.0 + t, h), bilinear(east, 130.0 + t, h), 0.0]
+        np.testing.assert_allclose(flow.mean_velocity(t, at_height(h)), want, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"flow.site_start_s: 300.0 is outside the allowed range \[0.0, 250.0\]"):
+        TidalFlow(site=SITE, site_start_s=300.0, water_depth_m=80.0)
+    with pytest.raises(ValueError, match="flow.site_start_s: a record time needs a site table"):
+        TidalFlow(site_start_s=10.0)
+
+
+def test_a_padded_site_table_is_the_same_flow():
+    """Tables of several sites stack padded to a common size (the env's vector of kites): the
+    padded table gives the same velocity, rates and displacement, inside the record and beyond it."""
+    flow = TidalFlow(site=SITE, site_start_s=40.0, turbulence_intensity=0.1, seed=3, water_depth_m=80.0)
+    row, modes, *site = flow.arrays()
+    padded = SITE.kernel_arrays(SITE.time_s.size + 3, SITE.height_m.size + 2)
+    scratch = np.empty(SCRATCH_SIZE)
+    for t in (0.0, 55.5, 180.0, 400.0):              # the record ends at 250 s, t = 210 s
+        for h in (2.0, 44.0, 79.0):
+            args = (t, 3.0, -1.0, -h, 0.4, -0.2, 0.3, row, modes)
+            np.testing.assert_allclose(flow_eval_t(*args, *padded, scratch), flow_eval_t(*args, *site, scratch),
+                                       rtol=1e-13, atol=1e-13)
+
+
+def test_flow_validation_names_the_field():
+    with pytest.raises(ValueError, match=r"flow.turbulence_intensity: 0.9 is outside the allowed range \[0.0, 0.5\]"):
+        TidalFlow(turbulence_intensity=0.9)
+    with pytest.raises(ValueError, match="flow.speed: must be finite"):
+        TidalFlow(speed=float("nan"))
+    with pytest.raises(ValueError, match=r"flow.turbulence_length_m: 0.01 is outside the allowed range"):
+        TidalFlow(turbulence_intensity=0.1, turbulence_length_m=0.01)
+    with pytest.raises(ValueError, match="flow: .*unexpected keyword argument 'sped'"):
+        TidalFlow.from_config({"sped": 1.0})
+    with pytest.raises(ValueError, match="site.time_s: must be a strictly increasing"):
+        SiteTable(np.array([0.0, 0.0]), np.array([0.0, 1.0]), np.ones((2, 2)), np.zeros((2, 2)))
+
+
+REFERENCE_FLOWS = {
+    "steady, sheared, turbulent": dict(speed=1.7, direction_deg=250.0, shear_exponent=1 / 7,
+                                       turbulence_intensity=0.09, turbulence_time_s=7.0, seed=21),
+    "tide through slack, own ebb direction, turbulent": dict(speed=0.3, amplitude=1.4, period_s=900.0,
+                                                             phase_deg=50.0, direction_deg=80.0,
+                                                             ebb_direction_deg=275.0, shear_exponent=0.1,
+                                                             turbulence_intensity=0.1, turbulence_length_m=9.0,
+                                                             seed=22),
+}
+
+
+@pytest.mark.parametrize("case", list(REFERENCE_FLOWS))
+def test_flow_matches_the_reference_formulas(case):
+    """The compiled flow against the test's reference written from :doc:`/physics/flow` (tide, shear, the
+    modes' sum advected by a displacement integrated by quadrature)."""
+    from tests.reference_model import ReferenceFlow
+
+    flow = TidalFlow(water_depth_m=100.0, **REFERENCE_FLOWS[case])
+    ref = ReferenceFlow(flow, panels=20000)
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        t = rng.uniform(0.0, 1200.0)
+        p = np.array([rng.uniform(-150, 150), rng.uniform(-150, 150), -rng.uniform(2.0, 99.0)])
+        want = ref.velocity(t, p)
+        sigma = flow.turbulence_intensity * np.linalg.norm(ref.mean(t, p))
+        np.testing.assert_allclose(flow.velocity(t, p), want, rtol=0, atol=1e-10 + 2e-8 * sigma)
