@@ -203,6 +203,21 @@ class TidalKiteEnv(gym.Env):
     keys raise a `ValueError`.
 
     Copies (`copy.deepcopy`) and pickles of an env continue exactly as the original would.
+
+    ## Version History
+
+    The id's version goes up whenever a change alters what the env returns for the same seed,
+    configuration and actions (physics, observation, reward, ends, defaults), so a number reported
+    against an id stays comparable; a change that leaves every result bit for bit as it was keeps
+    the id.
+
+    * v0 (2026-12-14): the first release. Its physics and the baseline were revised during
+      development under this id (until 2026-12-15: stall and beyond the table, the turbine's load
+      shedding above rated, the seabed contact, the baseline's depowering): figures measured
+      before 2026-12-15 are not comparable with today's. The package's move into subpackages
+      (2026-12-22) changed no result: the full benchmark suite's metrics of the baseline and of
+      both shipped policies are identical to the last bit before and after
+      (`scripts/behaviour_check.py`).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
