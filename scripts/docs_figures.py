@@ -20,7 +20,8 @@ Jobs:
 * ``tidal_cycle``: one M2 cycle of 2.2 m/s flown by the baseline on deep_green, parked through
   slack water, predicted from the power curve above: ``cycle.png``, ``summary.json``;
 * ``benchmark_quick``: ``kite-env benchmark --agent baseline --suite quick``: its printed
-  Markdown tables as ``tables.md``, ``results.json``, ``trajectories.png``.
+  Markdown table as ``tables.txt`` (not ``.md``, so that Sphinx does not read it as a page of
+  its own), ``results.json``, ``trajectories.png``.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ JOBS = {
     "benchmark_quick": {
         "args": ["benchmark", "--agent", "baseline", "--suite", "quick", "--out", "{work}"],
         "keep": ["results.json", "trajectories.png"],
-        "stdout": "tables.md",
+        "stdout": "tables.txt",
     },
 }
 
