@@ -18,7 +18,7 @@ obs, info = env.reset(seed=0, options={"flow": {"speed_m_s": 1.6, "direction_deg
                                                 "turbulence_intensity": 0.05},
                                        "start_depth_m": 50.0})
 episode_return, power_w, peak_tension_n = 0.0, [], 0.0
-for step in range(600):                             # 60 s of 0.1-s control periods
+for _ in range(600):                                # 60 s of 0.1-s control periods
     action, _ = agent.predict(obs, deterministic=True)        # (action, state), as in SB3
     obs, reward, terminated, truncated, info = env.step(action)
     episode_return += reward
@@ -31,6 +31,6 @@ for step in range(600):                             # 60 s of 0.1-s control peri
 env.close()
 
 assert np.isfinite(obs).all() and not terminated, info["termination_reason"]
-print(f"{step + 1} steps ({info['t_s']:.1f} s): return {episode_return:.1f}, "
+print(f"{info['t_s']:.1f} s: return {episode_return:.1f}, "
       f"mean power {np.mean(power_w) / 1e3:.0f} kW, "
       f"peak tension {peak_tension_n / 1e3:.0f} kN, depth {info['depth_m']:.1f} m")
