@@ -33,7 +33,7 @@ OWN_PACKAGES = ("kite_env", "agents")
 HEADING = re.compile(r"^#{2,6}\s+(.*?)\s*#*\s*$")
 TABLE_RULE = re.compile(r"^\|?\s*:?-{3,}:?\s*(\|\s*:?-{3,}:?\s*)*\|?\s*$")
 # reST role, reST literal, or a Markdown code span (in that order: the first two pass through)
-INLINE = re.compile(r"(:[\w:.-]+:`[^`]*`)|(``.+?``)|`([^`\n]+)`")
+INLINE = re.compile(r"(:[\w:.-]+:`[^`]*`)|(``.+?``)|`([^`]+)`", re.DOTALL)
 
 
 def _inline(text: str) -> str:
@@ -87,18 +87,27 @@ def is_markdown(lines: list[str]) -> bool:
 
 
 def markdown_to_rst(lines: list[str]) -> list[str]:
-    """The Markdown subset of a Gymnasium env docstring as reST lines."""
+    """The Markdown subset of a Gymnasium env docstring as reST lines. Inline code is converted a
+    paragraph at a time, as a code span may run over a line break."""
     out: list[str] = []
+    prose: list[str] = []
+
+    def flush():
+        if prose:
+            out.extend(_inline("\n".join(prose)).split("\n"))
+            prose.clear()
+
     i = 0
     while i < len(lines):
         line = lines[i]
         heading = HEADING.match(line)
+        stripped = line.lstrip()
         if heading:
+            flush()
             out += [f".. rubric:: {_inline(heading.group(1))}", ""]
             i += 1
-            continue
-        stripped = line.lstrip()
-        if (stripped.startswith("|") and i + 1 < len(lines) and TABLE_RULE.match(lines[i + 1].strip())):
+        elif stripped.startswith("|") and i + 1 < len(lines) and TABLE_RULE.match(lines[i + 1].strip()):
+            flush()
             indent = line[: len(line) - len(stripped)]
             rows = [_cells(line)]
             i += 2
@@ -108,9 +117,14 @@ def markdown_to_rst(lines: list[str]) -> list[str]:
             if out and out[-1].strip():
                 out.append("")
             out += _table(rows, indent)
-            continue
-        out.append(_inline(line))
-        i += 1
+        elif not stripped:
+            flush()
+            out.append(line)
+            i += 1
+        else:
+            prose.append(line)
+            i += 1
+    flush()
     return out
 
 
