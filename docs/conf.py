@@ -4,9 +4,10 @@ Build (what CI runs; warnings are errors, every cross-reference must resolve):
 
     python -m sphinx -W --keep-going -n -b html docs docs/_build/html
 
-``KITE_DOCS_NO_API=1`` leaves out the pages generated from the code (the API reference, the
-command-line reference and the environment page built from ``TidalKiteEnv``'s docstring), for
-checking the hand-written pages, the bibliography and the toctree without importing the package:
+``KITE_DOCS_NO_API=1`` turns the pages generated from the code (the API reference, the
+command-line reference and the environment page built from ``TidalKiteEnv``'s docstring) into
+stubs, for checking the hand-written pages, the bibliography and the toctree without importing
+the package:
 
     KITE_DOCS_NO_API=1 python -m sphinx -W --keep-going -n -b html docs docs/_build/html
 
