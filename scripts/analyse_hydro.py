@@ -19,7 +19,8 @@ import time
 from tqdm import tqdm
 
 from kite_env.design.kite_design import load_design_basis
-from kite_env.hydro.surface import COEFFICIENTS, CoefficientTable, fit_response_surface
+from kite_env.hydro import CoefficientTable, fit_response_surface
+from kite_env.hydro.table import COEFFICIENTS
 
 
 def main(argv=None) -> int:

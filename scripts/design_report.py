@@ -32,7 +32,7 @@ from kite_env.design.trim import (
     tether_drag_coefficient,
     turbine_thrust_coefficient,
 )
-from kite_env.hydro.surface import COEFFICIENTS
+from kite_env.hydro.table import COEFFICIENTS
 
 FLOWS = (1.0, 1.5, 2.0, 2.5)
 STABILITY_ALPHAS_DEG = (-5.0, 0.0, 5.0, 10.0, 15.0)

@@ -22,7 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from kite_env import KitePlant, TidalFlow, load_design, simulate
-from kite_env.hydro.surface import ResponseSurface, _surface_eval_many
+from kite_env.hydro.surface import ResponseSurface, surface_eval_many
 from kite_env.plant import kernel as _core
 
 DESIGNS = ("deep_green", "ncsu_fullscale", "flying_square")
@@ -47,7 +47,7 @@ def cases(design, surface: ResponseSurface, states: np.ndarray, rng) -> dict:
     shape = np.array(surface.shape, dtype=np.int64)
 
     def eval_surface():
-        _surface_eval_many(surface.rows, shape, env, surface.span_m, *pts, out, clamped)
+        surface_eval_many(surface.rows, shape, env, surface.span_m, *pts, out, clamped)
 
     plant = KitePlant(design.replace(hydro=surface), TidalFlow(speed=1.6, turbulence_intensity=0.05, seed=1,
                                                                 water_depth_m=1.2 * design.sphere_radius_m))

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kite_env.hydro.surface import ResponseSurface, wind_to_body_matrix
+from kite_env.hydro.surface import ResponseSurface
+from kite_env.hydro.table import wind_to_body_matrix
 
 
 @dataclass(frozen=True)

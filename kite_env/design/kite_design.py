@@ -41,7 +41,8 @@ from kite_env.design.balance import ForceBalance
 from kite_env.design.contact_points import ContactSpec, contact_from_config
 from kite_env.design.geometry import Geometry
 from kite_env.design.mass_properties import mass_properties
-from kite_env.hydro.surface import CoefficientTable, ResponseSurface
+from kite_env.hydro.surface import ResponseSurface
+from kite_env.hydro.table import CoefficientTable
 
 GRAVITY_M_S2 = 9.80665
 BETZ_LIMIT = 16.0 / 27.0

@@ -4,7 +4,7 @@ The thesis's "artificial water tunnel": the design's surfaces and bodies are bui
 ``asb.Airplane`` (AeroSandbox geometry axes: x aft, y starboard, z up, i.e. the design frame
 rotated 180 deg about y), run through ``AeroBuildup`` in seawater over the design's grid of
 ``(alpha, beta, V, r b/2V, rudder deflection)``, and returned as a body-frame, wind-axis
-:class:`~kite_env.hydro.surface.CoefficientTable` with moments about the mass centre.
+:class:`~kite_env.hydro.table.CoefficientTable` with moments about the mass centre.
 
 AeroBuildup is a sum over components (each surface and body on its own), which is what lets the
 corrections below act on one component exactly within its model. Four corrections of its known
@@ -58,7 +58,7 @@ import math
 import numpy as np
 
 from kite_env._config import configs_dir
-from kite_env.hydro.surface import CoefficientTable, _body_to_wind, _wind_to_body
+from kite_env.hydro.table import CoefficientTable, body_to_wind, wind_to_body
 
 SEAWATER = {"density_kg_m3": 1025.0, "dynamic_viscosity_pa_s": 1.22e-3, "speed_of_sound_m_s": 1500.0}
 
@@ -224,13 +224,13 @@ def _side_force_fix(c, c_wing, c_wing_beta0, alpha, beta, r_wing, span, chord):
     axes), so its roll, pitch and yaw moments about the mass centre are removed with it.
     """
 
-    f = _wind_to_body(c[:, 0:3], alpha, beta)
-    dfy = _wind_to_body(c_wing_beta0[:, 0:3], alpha, np.zeros_like(beta))[:, 1] \
-        - _wind_to_body(c_wing[:, 0:3], alpha, beta)[:, 1]
+    f = wind_to_body(c[:, 0:3], alpha, beta)
+    dfy = wind_to_body(c_wing_beta0[:, 0:3], alpha, np.zeros_like(beta))[:, 1] \
+        - wind_to_body(c_wing[:, 0:3], alpha, beta)[:, 1]
     f[:, 1] += dfy
     dm = np.cross(r_wing, np.column_stack([np.zeros_like(dfy), dfy, np.zeros_like(dfy)]))
     out = c.copy()
-    out[:, 0:3] = _body_to_wind(f, alpha, beta)
+    out[:, 0:3] = body_to_wind(f, alpha, beta)
     out[:, 3:6] += dm / np.array([span, chord, span])
     return out
 
@@ -444,7 +444,7 @@ def _post_stall_rows(post, a, b, v, design) -> np.ndarray:
         ar = np.radians(a)
         fx = -inc[:, 0] * np.cos(ar) + inc[:, 1] * np.sin(ar)
         fz = -inc[:, 0] * np.sin(ar) - inc[:, 1] * np.cos(ar)
-        out[:, 0:3] += _body_to_wind(np.column_stack([fx, 0.0 * fx, fz]), ar, np.radians(b))
+        out[:, 0:3] += body_to_wind(np.column_stack([fx, 0.0 * fx, fz]), ar, np.radians(b))
         out[:, 4] += inc[:, 2]
     return out
 
@@ -494,7 +494,7 @@ def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg
     for label, e in (("free_stream_tail", 0.0 * eps), ("downwash", eps)):
         tail = _in_downwash(design, washed, a, z, vv, z, e)
         c = _with_induced(rest + tail, k_induced)
-        f = _wind_to_body(c[:, 0:3], np.radians(a), z)
+        f = wind_to_body(c[:, 0:3], np.radians(a), z)
         h = math.radians(2.0 * half_step_deg)
         tail_cl = tail[:, 1]
         out[label] = {"cx": float(f[1, 0]), "cz": float(f[1, 2]), "cm": float(c[1, 4]),

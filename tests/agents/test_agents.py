@@ -20,7 +20,7 @@ from kite_env.evaluation.benchmark import (
     run_episode,
     run_suite,
 )
-from kite_env.hydro.surface import CoefficientTable, fit_response_surface
+from kite_env.hydro import CoefficientTable, fit_response_surface
 
 
 def booth_course(path, cycles, n_per_cycle=1000):

@@ -9,7 +9,7 @@ pytest.importorskip("aerosandbox")
 
 from kite_env.design.kite_design import load_design_basis  # noqa: E402
 from kite_env.hydro.analysis import K_E_D0, PostStall, _run, analyse, induced_drag_factor  # noqa: E402
-from kite_env.hydro.surface import CoefficientTable  # noqa: E402
+from kite_env.hydro.table import CoefficientTable  # noqa: E402
 
 
 @pytest.mark.parametrize("name", ["flying_square", "deep_green", "ncsu_fullscale"])

@@ -7,17 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from kite_env.hydro.surface import (
-    COEFFICIENTS,
-    CoefficientTable,
-    ResponseSurface,
-    _basis,
-    _FitBasis,
-    _multi_indices,
-    fit_inputs,
-    fit_response_surface,
-    legendre_values,
-)
+from kite_env.hydro.basis import fit_inputs, legendre_values
+from kite_env.hydro.fit import FitBasis, design_matrix, fit_response_surface, multi_indices
+from kite_env.hydro.surface import ResponseSurface
+from kite_env.hydro.table import COEFFICIENTS, CoefficientTable
 from tests.reference_model import cox_de_boor
 
 SPAN = 12.0
@@ -55,7 +48,7 @@ def known_polynomials(inputs, rng, orders_per_coef, symmetric):
             odd = COEFFICIENTS[k] in ("CSF", "Croll", "Cyaw")
             idx = [m for m in idx if ((m[1] + m[3] + m[4]) % 2 == 1) == odd]
         c = rng.uniform(0.5, 1.5, len(idx)) * rng.choice([-1, 1], len(idx))
-        out[:, k] = _basis(lv, idx) @ c
+        out[:, k] = design_matrix(lv, idx) @ c
     return out
 
 
@@ -91,7 +84,7 @@ def test_parity_is_respected_for_symmetric_kites(rng):
     assert np.all(zero[:, [2, 3, 5]] == 0.0)
 
 
-def test_compiled_evaluation_matches_numpy_basis(designs, rng):
+def test_compiled_evaluation_matches_numpydesign_matrix(designs, rng):
     from tests.reference_model import surface_numpy
 
     for design in designs.values():
@@ -302,12 +295,12 @@ def test_grid_leave_one_out_equals_the_row_wise_one(designs):
     x = fit_inputs(t.inputs, d.reference_span_m)
     env = d.hydro.envelope
     s = np.clip(2 * (x - env[:, 0]) / (env[:, 1] - env[:, 0]) - 1, -1, 1)
-    grid = _FitBasis(s)
+    grid = FitBasis(s)
     assert grid.grid is not None
     for extents, odd in (((12, 4, 2, 3, 3), True), ((6, 2, 1, 4, 2), False), ((3, 3, 2, 2, 3), None)):
-        idx = _multi_indices(tuple(e - 1 for e in extents), odd)
+        idx = multi_indices(tuple(e - 1 for e in extents), odd)
         c_grid, p_grid = grid.loo(extents, idx, t.outputs[:, [0, 5]])
-        rows = _basis(grid.values(extents), idx)
+        rows = design_matrix(grid.values(extents), idx)
         coef = np.linalg.lstsq(rows, t.outputs[:, [0, 5]], rcond=None)[0]
         hat = np.einsum("ij,ji->i", rows, np.linalg.pinv(rows))
         e = t.outputs[:, [0, 5]] - rows @ coef
