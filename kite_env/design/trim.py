@@ -3,8 +3,10 @@
 The bridle balance that places the tether attachment is :mod:`kite_env.design.balance`; here are the
 figures a designer reads off a loaded :class:`~kite_env.design.kite_design.KiteDesign`: the pitch moment
 about the attachment and its slope (the pitch stiffness, also with the tail at the free stream,
-from the analysis's record), the directional stability ``Cn_beta`` over alpha, the glide and
-Loyd figures and the drag budget.
+from the analysis's record, :func:`kite_env.hydro.analysis.aerobuildup_pitch_stiffness`), the
+directional stability ``Cn_beta`` over alpha, the glide and Loyd figures and the drag budget
+(the analysis's parts, :func:`kite_env.hydro.analysis.aerobuildup_drag_budget`, with tether and
+turbine).
 """
 
 from __future__ import annotations
@@ -57,7 +59,8 @@ def pitch_stiffness(design: KiteDesign, step_rad: float = math.radians(0.5)) -> 
     ``"surface"``: the fitted surface the plant flies (central differences). ``"free_stream_tail"``
     and ``"downwash"``: AeroBuildup's own figures stored by the analysis for the tail at the free
     stream (AeroBuildup's default, the tables before the downwash) and in the wing's downwash, if
-    the table has them.
+    the table has them (its provenance's ``pitch_stiffness``, from
+    :func:`kite_env.hydro.analysis.aerobuildup_pitch_stiffness`).
     """
     a = design.trim_alpha_rad
     b = design.balance
@@ -123,8 +126,9 @@ def loyd_power_w(design: KiteDesign, flow_speed_m_s, glide: dict | None = None) 
 
 def drag_budget(design: KiteDesign) -> dict:
     """Drag per ``qbar S`` at trim (zero sideslip, yaw rate, rudder): the kite's parts as the
-    analysis recorded them (profile drag of each component, the airplane's induced drag), the
-    tether (1/4 rule) and the turbine; with the surface's own CD for comparison."""
+    analysis recorded them (profile drag of each component, the airplane's induced drag: the
+    table provenance's ``drag_budget``, from :func:`kite_env.hydro.analysis.aerobuildup_drag_budget`),
+    the tether (1/4 rule) and the turbine; with the surface's own CD for comparison."""
     a = design.trim_alpha_rad
     stored = design.hydro.table.provenance.get("drag_budget", {}) if design.hydro.table is not None else {}
     parts = dict(stored.get("parts", {}))

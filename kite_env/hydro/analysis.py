@@ -45,8 +45,10 @@ limits (:doc:`/physics/hydrodynamics`) are applied and recorded in the table's p
 
 The pitch and roll damping derivatives (``Clp``, ``Cmq``) at the trim point come from AeroBuildup's
 stability derivatives and are stored in the table's provenance for the plant's damping term, and
-so is the pitch stiffness at trim with the tail at the free stream and in the downwash
-(:func:`pitch_stiffness`), for the design report.
+so are the drag of each component at trim (:func:`aerobuildup_drag_budget`) and the pitch
+stiffness at trim with the tail at the free stream and in the downwash
+(:func:`aerobuildup_pitch_stiffness`), which the design's own figures
+(:func:`kite_env.design.trim.drag_budget`, :func:`kite_env.design.trim.pitch_stiffness`) read.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from __future__ import annotations
 import datetime as _dt
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -425,11 +428,12 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
                        "surfaces": [ps.describe() for ps in post]},
         "damping_derivatives": damping_derivatives(design, main_wing),
     }
-    prov["drag_budget"] = drag_budget(design, main_wing, washed, _reference_speed(speed), post, k_induced)
+    prov["drag_budget"] = aerobuildup_drag_budget(design, main_wing, washed, _reference_speed(speed), post,
+                                                  k_induced)
     if washed:
         prov["downwash"] = downwash_summary(design, main_wing, washed, speed, post)
-        prov["pitch_stiffness"] = pitch_stiffness(design, main_wing, washed, _reference_speed(speed), post,
-                                                  k_induced)
+        prov["pitch_stiffness"] = aerobuildup_pitch_stiffness(design, main_wing, washed, _reference_speed(speed),
+                                                              post, k_induced)
     return CoefficientTable(inputs, outputs, "body_frd", "wind", "deflection",
                             tuple(design.mass_centre_design_m), prov)
 
@@ -460,7 +464,7 @@ def downwash_summary(design, main_wing, washed, speed, post) -> dict:
             "eps0_deg": round(float(eps0), 5), "deps_dalpha": round(float(slope), 5)}
 
 
-def drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
+def aerobuildup_drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
     """Drag per qbar S at trim (beta, r, rudder 0) by component: each surface's and body's profile
     drag (the washed surfaces at ``alpha - eps``), the airplane's induced drag, and the post-stall
     change (zero below the stall); they add up to the table's CD there."""
@@ -478,7 +482,7 @@ def drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
     return {"alpha_deg": float(a[0]), "speed_m_s": v, "parts": parts}
 
 
-def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg: float = 0.5) -> dict:
+def aerobuildup_pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg: float = 0.5) -> dict:
     """Longitudinal coefficients at trim (beta, r, rudder 0) with the downwash surfaces at the
     free stream (as AeroBuildup has them) and in the downwash: body-axis ``CX, CZ``, ``Cm`` about
     the mass centre, their alpha derivatives (per rad), the kite's ``CL_alpha`` and the washed
@@ -505,9 +509,7 @@ def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg
 
 
 def _relative_source(source: str) -> str:
-    from pathlib import Path
-
-
+    """The design file's path relative to the repository (its name alone outside it)."""
     try:
         return str(Path(source).resolve().relative_to(configs_dir().resolve().parent))
     except ValueError:
