@@ -19,7 +19,7 @@ from kite_env._config import check_array, check_number, check_positive
 
 # Cross-section area of a NACA 4-digit section is 0.6851 t c^2 and its centroid lies at 0.42 c
 # (integrals of the NACA thickness distribution).
-_NACA_AREA_FACTOR = 0.6851
+NACA_AREA_FACTOR = 0.6851
 _NACA_CENTROID_CHORD = 0.42
 
 
@@ -207,7 +207,7 @@ class Geometry:
         """Displaced volume (m^3) and its centre (design frame) of all surfaces and bodies."""
         vols, moments = [], []
         for st in self.strips():
-            v = _NACA_AREA_FACTOR * st.thickness_ratio * st.chord_m ** 2 * st.width_m
+            v = NACA_AREA_FACTOR * st.thickness_ratio * st.chord_m ** 2 * st.width_m
             centre = st.mid_chord_m + (_NACA_CENTROID_CHORD - 0.5) * st.chord_m * st.chord_axis
             vols.append(v)
             moments.append(v * centre)

@@ -352,7 +352,6 @@ class DesignBasis:
     inertia_kg_m2: np.ndarray
     mass_breakdown: tuple
 
-
     def config_path(self, relative: str) -> Path:
         """A path named in the design file, relative to the file's folder."""
         return Path(self.source).parent / relative
@@ -393,34 +392,67 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
     mass, centre, inertia, breakdown = (basis.mass_kg, basis.mass_centre_design_m, basis.inertia_kg_m2,
                                         basis.mass_breakdown)
     trim_alpha = basis.trim_alpha_rad
+    volume, cov = _displaced_volume(cfg.get("buoyancy", {}), geometry, centre)
+    added = _added_mass(cfg.get("added_mass", {"method": "strip_theory"}), geometry, rho, centre)
+    table, surface = _stored_surface(cfg.get("hydro", {}), path, name, span)
+    body_table = table.to_body_frame()
+    moment_ref = np.array(body_table.moment_reference_m) - centre
+    damping = _damping_spec(cfg.get("damping", {}), table)
+    rudder = _rudder_spec(cfg.get("rudder", {}), centre)
+    turbine = _turbine_spec(cfg.get("turbine", {}), centre)
+    tecfg = cfg.get("tether", {})
+    tether_args = _tether_args(tecfg)
+    zeta = check_number("tether.damping_ratio", tecfg.get("damping_ratio", 0.1), 0.0, 2.0)
 
-    def body(v, field_name):                  # design frame -> body frame at the mass centre
-        return check_array(field_name, v, (3,)) - centre
+    provisional = KiteDesign(
+        name=name, mass_kg=mass, inertia_kg_m2=inertia, volume_m3=volume, centre_of_volume_m=cov,
+        reference_area_m2=area, reference_span_m=span, reference_chord_m=chord, added_mass=added,
+        tether=TetherSpec(attachment_m=np.zeros(3), **tether_args), rudder=rudder, turbine=turbine,
+        damping=damping, hydro=surface, hydro_moment_reference_m=moment_ref, trim_alpha_rad=trim_alpha,
+        water_density_kg_m3=rho, munk_in_coefficients=bool(cfg.get("munk_in_coefficients", True)),
+        symmetric=bool(cfg.get("symmetric", True)), description=cfg.get("description", ""),
+        geometry=geometry, mass_breakdown=breakdown, mass_centre_design_m=centre, source=str(path),
+    )
+    attachment = _trim_attachment(provisional, tecfg, centre, trim_alpha)
+    # damping from a damping ratio of the tether's axial mode with the kite's mass along it
+    e = np.zeros(6)
+    e[2] = 1.0
+    m_axial = float(1.0 / (e @ np.linalg.solve(provisional.mass_matrix, e)))
+    damping_c = 2.0 * zeta * math.sqrt(tether_args["stiffness_n_per_m"] * m_axial)
+    tether = TetherSpec(attachment_m=attachment, **{**tether_args, "damping_n_s_per_m": damping_c})
+    design = dataclasses.replace(provisional, tether=tether)
+    return dataclasses.replace(design, contact=contact_from_config(cfg.get("contact", {}), design))
 
-    # displaced volume
-    bcfg = cfg.get("buoyancy", {})
+
+def _body_point(v, field_name: str, centre: np.ndarray) -> np.ndarray:
+    """A point of the design file (design frame) in the body frame at the mass centre."""
+    return check_array(field_name, v, (3,)) - centre
+
+
+def _displaced_volume(bcfg: dict, geometry: Geometry | None, centre: np.ndarray) -> tuple[float, np.ndarray]:
+    """Displaced volume and its centre (body frame): ``[buoyancy]`` if it gives them, else the geometry's."""
     if "volume_m3" in bcfg:
         volume = check_number("buoyancy.volume_m3", bcfg["volume_m3"], 0.0)
-        cov = body(bcfg.get("centre_m", centre.tolist()), "buoyancy.centre_m")
-    elif geometry is not None:
+        return volume, _body_point(bcfg.get("centre_m", centre.tolist()), "buoyancy.centre_m", centre)
+    if geometry is not None:
         volume, cov_design = geometry.volume_and_centroid()
-        cov = cov_design - centre
-    else:
-        raise ValueError("buoyancy.volume_m3: required for a design without [geometry]")
+        return volume, cov_design - centre
+    raise ValueError("buoyancy.volume_m3: required for a design without [geometry]")
 
-    # added mass
-    acfg = cfg.get("added_mass", {"method": "strip_theory"})
+
+def _added_mass(acfg: dict, geometry: Geometry | None, rho: float, centre: np.ndarray) -> np.ndarray:
+    """The 6x6 added-mass matrix: ``[added_mass]``'s matrix, or strip theory on the geometry."""
     if "matrix" in acfg:
-        added = check_array("added_mass.matrix", acfg["matrix"], (6, 6))
-    elif acfg.get("method") == "strip_theory":
+        return check_array("added_mass.matrix", acfg["matrix"], (6, 6))
+    if acfg.get("method") == "strip_theory":
         if geometry is None:
             raise ValueError("added_mass.method: 'strip_theory' needs a [geometry] section")
-        added = strip_theory_added_mass(geometry, rho, centre)
-    else:
-        raise ValueError("added_mass: give 'matrix' (6x6, kg and kg m) or method = 'strip_theory'")
+        return strip_theory_added_mass(geometry, rho, centre)
+    raise ValueError("added_mass: give 'matrix' (6x6, kg and kg m) or method = 'strip_theory'")
 
-    # hydrodynamics: stored table and fit, never refitted here
-    hcfg = cfg.get("hydro", {})
+
+def _stored_surface(hcfg: dict, path: Path, name: str, span: float) -> tuple[CoefficientTable, ResponseSurface]:
+    """The stored table and fit of ``[hydro]``, never refitted here; a stale fit is an error."""
     table_path = path.parent / hcfg.get("table", f"{name}.table.csv")
     fit_path = path.parent / hcfg.get("fit", f"{name}.fit.json")
     for p, what in ((table_path, "hydro.table"), (fit_path, "hydro.fit")):
@@ -433,36 +465,44 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
                          f"refit with scripts/analyse_hydro.py {name} --fit-only")
     if abs(surface.span_m - span) > 1e-9 * span:
         raise ValueError(f"hydro.fit: span_m {surface.span_m} differs from reference.span_m {span}")
-    body_table = table.to_body_frame()
-    moment_ref = np.array(body_table.moment_reference_m) - centre
+    return table, surface
 
+
+def _damping_spec(dcfg: dict, table: CoefficientTable) -> DampingSpec:
+    """``[damping]``, defaulting to the damping derivatives the analysis stored in the table."""
     derivs = table.provenance.get("damping_derivatives", {})
-    dcfg = {**derivs, **cfg.get("damping", {})}
-    damping = DampingSpec(check_number("damping.roll_clp", dcfg.get("roll_clp", -0.5), -10.0, 0.0),
-                          check_number("damping.pitch_cmq", dcfg.get("pitch_cmq", -10.0), -100.0, 0.0))
+    merged = {**derivs, **dcfg}
+    return DampingSpec(check_number("damping.roll_clp", merged.get("roll_clp", -0.5), -10.0, 0.0),
+                       check_number("damping.pitch_cmq", merged.get("pitch_cmq", -10.0), -100.0, 0.0))
 
-    rcfg = cfg.get("rudder", {})
-    rudder = RudderSpec(
-        body(rcfg.get("position_m"), "rudder.position_m"),
+
+def _rudder_spec(rcfg: dict, centre: np.ndarray) -> RudderSpec:
+    return RudderSpec(
+        _body_point(rcfg.get("position_m"), "rudder.position_m", centre),
         check_number("rudder.area_m2", rcfg.get("area_m2", 0.0), 0.0),
         math.radians(check_number("rudder.max_deflection_deg", rcfg.get("max_deflection_deg"), 0.0, 45.0,
                                   lo_open=True)),
         check_positive("rudder.time_constant_s", rcfg.get("time_constant_s", 0.1), 10.0),
         math.radians(check_positive("rudder.max_rate_deg_s", rcfg.get("max_rate_deg_s", 60.0), 600.0)),
     )
-    tcfg = cfg.get("turbine", {})
-    turbine = TurbineSpec(
+
+
+def _turbine_spec(tcfg: dict, centre: np.ndarray) -> TurbineSpec:
+    return TurbineSpec(
         check_number("turbine.diameter_m", tcfg.get("diameter_m", 0.0), 0.0, 10.0),
         int(check_number("turbine.count", tcfg.get("count", 1), 0, 8)),
         check_number("turbine.thrust_coefficient", tcfg.get("thrust_coefficient", 0.0), 0.0, 2.0),
         check_number("turbine.power_coefficient", tcfg.get("power_coefficient", 0.0), 0.0, BETZ_LIMIT),
         check_number("turbine.generator_efficiency", tcfg.get("generator_efficiency", 0.9), 0.0, 1.0, lo_open=True),
         check_positive("turbine.rated_power_kw", tcfg.get("rated_power_kw", 1.0)) * 1e3,
-        body(tcfg.get("position_m", centre.tolist()), "turbine.position_m"),
+        _body_point(tcfg.get("position_m", centre.tolist()), "turbine.position_m", centre),
     )
-    tecfg = cfg.get("tether", {})
+
+
+def _tether_args(tecfg: dict) -> dict:
+    """The :class:`TetherSpec` fields of ``[tether]`` but its attachment (and with no damping yet)."""
     length = check_positive("tether.length_m", tecfg.get("length_m"))
-    tether_args = dict(
+    return dict(
         length_m=length,
         stiffness_n_per_m=check_positive("tether.axial_stiffness_ea_n", tecfg.get("axial_stiffness_ea_n")) / length,
         damping_n_s_per_m=0.0,
@@ -471,31 +511,17 @@ def _design_from_config(cfg: dict, path: Path) -> KiteDesign:
         breaking_load_n=check_positive("tether.breaking_load_kn", tecfg.get("breaking_load_kn")) * 1e3,
         lumped_drag=bool(tecfg.get("lumped_drag", True)),
     )
-    zeta = check_number("tether.damping_ratio", tecfg.get("damping_ratio", 0.1), 0.0, 2.0)
 
-    provisional = KiteDesign(
-        name=name, mass_kg=mass, inertia_kg_m2=inertia, volume_m3=volume, centre_of_volume_m=cov,
-        reference_area_m2=area, reference_span_m=span, reference_chord_m=chord, added_mass=added,
-        tether=TetherSpec(attachment_m=np.zeros(3), **tether_args), rudder=rudder, turbine=turbine,
-        damping=damping, hydro=surface, hydro_moment_reference_m=moment_ref, trim_alpha_rad=trim_alpha,
-        water_density_kg_m3=rho, munk_in_coefficients=bool(cfg.get("munk_in_coefficients", True)),
-        symmetric=bool(cfg.get("symmetric", True)), description=cfg.get("description", ""),
-        geometry=geometry, mass_breakdown=breakdown, mass_centre_design_m=centre, source=str(path),
-    )
+
+def _trim_attachment(provisional: KiteDesign, tecfg: dict, centre: np.ndarray, trim_alpha: float) -> np.ndarray:
+    """The tether attachment (body frame): ``[tether]``'s, or the bridle balance's point at the
+    given depth that trims the kite at its design angle of attack."""
     if "attachment_m" in tecfg:
-        attachment = body(tecfg["attachment_m"], "tether.attachment_m")
-    else:
-        z_design = check_number("tether.attachment_z_m", tecfg.get("attachment_z_m"), -50.0, 50.0)
-        attachment = np.array([0.0, 0.0, z_design - centre[2]])
-        for _ in range(4):   # the sphere radius in the trim depends weakly on the attachment itself
-            with_attachment = dataclasses.replace(
-                provisional, tether=dataclasses.replace(provisional.tether, attachment_m=attachment))
-            attachment = with_attachment.balance.attachment_for_trim(trim_alpha, z_design - centre[2])
-    # damping from a damping ratio of the tether's axial mode with the kite's mass along it
-    e = np.zeros(6)
-    e[2] = 1.0
-    m_axial = float(1.0 / (e @ np.linalg.solve(provisional.mass_matrix, e)))
-    damping_c = 2.0 * zeta * math.sqrt(tether_args["stiffness_n_per_m"] * m_axial)
-    tether = TetherSpec(attachment_m=attachment, **{**tether_args, "damping_n_s_per_m": damping_c})
-    design = dataclasses.replace(provisional, tether=tether)
-    return dataclasses.replace(design, contact=contact_from_config(cfg.get("contact", {}), design))
+        return _body_point(tecfg["attachment_m"], "tether.attachment_m", centre)
+    z_design = check_number("tether.attachment_z_m", tecfg.get("attachment_z_m"), -50.0, 50.0)
+    attachment = np.array([0.0, 0.0, z_design - centre[2]])
+    for _ in range(4):   # the sphere radius in the trim depends weakly on the attachment itself
+        with_attachment = dataclasses.replace(
+            provisional, tether=dataclasses.replace(provisional.tether, attachment_m=attachment))
+        attachment = with_attachment.balance.attachment_for_trim(trim_alpha, z_design - centre[2])
+    return attachment

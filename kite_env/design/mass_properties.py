@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kite_env._config import check_array, check_choice, check_positive
-from kite_env.design.geometry import _NACA_AREA_FACTOR, Geometry
+from kite_env.design.geometry import NACA_AREA_FACTOR, Geometry
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -64,7 +64,7 @@ def _point_masses(comp: dict, geometry: Geometry | None, where: str):
         strips = [s for s in geometry.strips() if s.surface == comp.get("surface")]
         if not strips:
             raise ValueError(f"{where}.surface: no geometry surface named {comp.get('surface')!r}")
-        w = np.array([_NACA_AREA_FACTOR * s.thickness_ratio * s.chord_m**2 * s.width_m for s in strips])
+        w = np.array([NACA_AREA_FACTOR * s.thickness_ratio * s.chord_m**2 * s.width_m for s in strips])
         for s, share in zip(strips, w / w.sum(), strict=True):
             ms = m * share
             # a thin plate: chord c along chord_axis, width along span_axis
