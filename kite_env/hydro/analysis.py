@@ -226,7 +226,6 @@ def _side_force_fix(c, c_wing, c_wing_beta0, alpha, beta, r_wing, span, chord):
     The removed force acts at ``r_wing`` (the wing's area centroid, from the mass centre, body
     axes), so its roll, pitch and yaw moments about the mass centre are removed with it.
     """
-
     f = wind_to_body(c[:, 0:3], alpha, beta)
     dfy = wind_to_body(c_wing_beta0[:, 0:3], alpha, np.zeros_like(beta))[:, 1] \
         - wind_to_body(c_wing[:, 0:3], alpha, beta)[:, 1]
@@ -372,7 +371,6 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     ``downwash_surfaces`` (default none), ``post_stall_surfaces`` (default ``[main_wing]``) and
     ``stall_blend_deg`` (default 4).
     """
-    asb = _asb()
     alpha = np.asarray(grid["alpha_deg"], float)
     beta = np.asarray(grid["beta_deg"], float)
     speed = np.asarray(grid["speed_m_s"], float)
@@ -387,14 +385,10 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     a, b, v, rh = pts.T
     r = rh * 2.0 * v / design.reference_span_m
     ratio, fin_info = fin_slope_ratio(design, _reference_speed(speed))
-    strips = design.geometry.surface(main_wing).strips()
-    areas = np.array([st.width_m * st.chord_m for st in strips])
-    quarter = np.array([st.mid_chord_m - 0.25 * st.chord_m * st.chord_axis for st in strips])
-    r_wing = (areas[:, None] * quarter).sum(0) / areas.sum() - design.mass_centre_design_m
-    r_wing[1] = 0.0
+    r_wing = _quarter_chord_centroid(design, main_wing)
     base = _run(design, a, b, v, r, 0.0, exclude=washed)
     tail = _in_downwash(design, washed, a, b, v, r, downwash_deg(design, main_wing, a, v, post)) if washed else 0.0
-    stall = _post_stall_rows(post, a, b, v, design)
+    stall = _post_stall_rows(post, a, b, v)
     wing = _run(design, a, b, v, r, 0.0, include={main_wing})
     wing_b0 = _run(design, a, 0.0 * b, v, r, 0.0, include={main_wing})
     rows_in, rows_out = [], []
@@ -408,10 +402,27 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
         rows_out.append(c)
         if progress is not None:
             progress(k + 1, len(rudder))
-    inputs = np.concatenate(rows_in)
-    outputs = np.concatenate(rows_out)
+    prov = _provenance(design, main_wing, washed, speed, post, k_induced, induced_info, ratio, fin_info)
+    return CoefficientTable(np.concatenate(rows_in), np.concatenate(rows_out), "body_frd", "wind", "deflection",
+                            tuple(design.mass_centre_design_m), prov)
+
+
+def _quarter_chord_centroid(design, surface: str) -> np.ndarray:
+    """The area centroid of a surface's quarter-chord points, from the mass centre (body axes), in
+    the symmetry plane (``y = 0``): where its side force acts (:func:`_side_force_fix`)."""
+    strips = design.geometry.surface(surface).strips()
+    areas = np.array([st.width_m * st.chord_m for st in strips])
+    quarter = np.array([st.mid_chord_m - 0.25 * st.chord_m * st.chord_axis for st in strips])
+    r = (areas[:, None] * quarter).sum(0) / areas.sum() - design.mass_centre_design_m
+    r[1] = 0.0
+    return r
+
+
+def _provenance(design, main_wing, washed, speed, post, k_induced, induced_info, ratio, fin_info) -> dict:
+    """The table's provenance: the tool, the geometry, the corrections with their figures, the
+    damping derivatives, and the drag budget and (with a downwash) the pitch stiffness at trim."""
     prov = {
-        "tool": f"AeroSandbox {asb.__version__} AeroBuildup (NeuralFoil sections), seawater rho "
+        "tool": f"AeroSandbox {_asb().__version__} AeroBuildup (NeuralFoil sections), seawater rho "
                 f"{design.water_density_kg_m3} kg/m^3, mu {SEAWATER['dynamic_viscosity_pa_s']} Pa s",
         "geometry": _relative_source(design.source),
         "date": _dt.date.today().isoformat(),
@@ -434,14 +445,12 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
         prov["downwash"] = downwash_summary(design, main_wing, washed, speed, post)
         prov["pitch_stiffness"] = aerobuildup_pitch_stiffness(design, main_wing, washed, _reference_speed(speed),
                                                               post, k_induced)
-    return CoefficientTable(inputs, outputs, "body_frd", "wind", "deflection",
-                            tuple(design.mass_centre_design_m), prov)
+    return prov
 
 
-def _post_stall_rows(post, a, b, v, design) -> np.ndarray:
+def _post_stall_rows(post, a, b, v) -> np.ndarray:
     """The post-stall increments of every surface at the table's rows: a body-axis force change in
     the x-z plane (the same at any sideslip), turned into the row's wind axes, and its moment."""
-
     out = np.zeros((len(a), 6))
     for ps in post:
         inc = ps.increment(a, v)
@@ -487,7 +496,6 @@ def aerobuildup_pitch_stiffness(design, main_wing, washed, v, post, k_induced, h
     free stream (as AeroBuildup has them) and in the downwash: body-axis ``CX, CZ``, ``Cm`` about
     the mass centre, their alpha derivatives (per rad), the kite's ``CL_alpha`` and the washed
     surfaces' share of it, by central differences of AeroBuildup."""
-
     a0 = math.degrees(design.trim_alpha_rad)
     a = np.array([a0 - half_step_deg, a0, a0 + half_step_deg])
     z = np.zeros(3)
