@@ -84,7 +84,7 @@ def test_parity_is_respected_for_symmetric_kites(rng):
     assert np.all(zero[:, [2, 3, 5]] == 0.0)
 
 
-def test_compiled_evaluation_matches_numpydesign_matrix(designs, rng):
+def test_compiled_evaluation_matches_numpy_basis(designs, rng):
     from tests.reference_model import surface_numpy
 
     for design in designs.values():
