@@ -10,7 +10,8 @@ body frame at the mass centre, everything the plant needs:
 * the 6x6 added-mass matrix from strip theory (``kite_env.design.added_mass``), or given directly;
 * the tether attachment point that trims the kite at its design angle of attack
   (the bridle balance of ``kite_env.design.balance``), unless the file gives it;
-* the seabed contact points and springs (``kite_env.plant.contact``, section ``[contact]``);
+* the seabed contact points and springs (``kite_env.design.contact_points``, section ``[contact]``;
+  the plant's contact force is ``kite_env.plant.contact``);
 * the stored response surface (never refitted on load; a stale fit is an error).
 
 ``load_design(name_or_path, **overrides)`` replaces top-level fields of the result; a sub-spec
