@@ -4,7 +4,7 @@ The thesis's "artificial water tunnel": the design's surfaces and bodies are bui
 ``asb.Airplane`` (AeroSandbox geometry axes: x aft, y starboard, z up, i.e. the design frame
 rotated 180 deg about y), run through ``AeroBuildup`` in seawater over the design's grid of
 ``(alpha, beta, V, r b/2V, rudder deflection)``, and returned as a body-frame, wind-axis
-:class:`~kite_env.hydro.surface.CoefficientTable` with moments about the mass centre.
+:class:`~kite_env.hydro.table.CoefficientTable` with moments about the mass centre.
 
 AeroBuildup is a sum over components (each surface and body on its own), which is what lets the
 corrections below act on one component exactly within its model. Four corrections of its known
@@ -45,8 +45,10 @@ limits (:doc:`/physics/hydrodynamics`) are applied and recorded in the table's p
 
 The pitch and roll damping derivatives (``Clp``, ``Cmq``) at the trim point come from AeroBuildup's
 stability derivatives and are stored in the table's provenance for the plant's damping term, and
-so is the pitch stiffness at trim with the tail at the free stream and in the downwash
-(:func:`pitch_stiffness`), for the design report.
+so are the drag of each component at trim (:func:`aerobuildup_drag_budget`) and the pitch
+stiffness at trim with the tail at the free stream and in the downwash
+(:func:`aerobuildup_pitch_stiffness`), which the design's own figures
+(:func:`kite_env.design.trim.drag_budget`, :func:`kite_env.design.trim.pitch_stiffness`) read.
 """
 
 from __future__ import annotations
@@ -54,11 +56,12 @@ from __future__ import annotations
 import datetime as _dt
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 
 from kite_env._config import configs_dir
-from kite_env.hydro.surface import CoefficientTable, _body_to_wind, _wind_to_body
+from kite_env.hydro.table import CoefficientTable, body_to_wind, wind_to_body
 
 SEAWATER = {"density_kg_m3": 1025.0, "dynamic_viscosity_pa_s": 1.22e-3, "speed_of_sound_m_s": 1500.0}
 
@@ -223,14 +226,13 @@ def _side_force_fix(c, c_wing, c_wing_beta0, alpha, beta, r_wing, span, chord):
     The removed force acts at ``r_wing`` (the wing's area centroid, from the mass centre, body
     axes), so its roll, pitch and yaw moments about the mass centre are removed with it.
     """
-
-    f = _wind_to_body(c[:, 0:3], alpha, beta)
-    dfy = _wind_to_body(c_wing_beta0[:, 0:3], alpha, np.zeros_like(beta))[:, 1] \
-        - _wind_to_body(c_wing[:, 0:3], alpha, beta)[:, 1]
+    f = wind_to_body(c[:, 0:3], alpha, beta)
+    dfy = wind_to_body(c_wing_beta0[:, 0:3], alpha, np.zeros_like(beta))[:, 1] \
+        - wind_to_body(c_wing[:, 0:3], alpha, beta)[:, 1]
     f[:, 1] += dfy
     dm = np.cross(r_wing, np.column_stack([np.zeros_like(dfy), dfy, np.zeros_like(dfy)]))
     out = c.copy()
-    out[:, 0:3] = _body_to_wind(f, alpha, beta)
+    out[:, 0:3] = body_to_wind(f, alpha, beta)
     out[:, 3:6] += dm / np.array([span, chord, span])
     return out
 
@@ -369,7 +371,6 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     ``downwash_surfaces`` (default none), ``post_stall_surfaces`` (default ``[main_wing]``) and
     ``stall_blend_deg`` (default 4).
     """
-    asb = _asb()
     alpha = np.asarray(grid["alpha_deg"], float)
     beta = np.asarray(grid["beta_deg"], float)
     speed = np.asarray(grid["speed_m_s"], float)
@@ -384,14 +385,10 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
     a, b, v, rh = pts.T
     r = rh * 2.0 * v / design.reference_span_m
     ratio, fin_info = fin_slope_ratio(design, _reference_speed(speed))
-    strips = design.geometry.surface(main_wing).strips()
-    areas = np.array([st.width_m * st.chord_m for st in strips])
-    quarter = np.array([st.mid_chord_m - 0.25 * st.chord_m * st.chord_axis for st in strips])
-    r_wing = (areas[:, None] * quarter).sum(0) / areas.sum() - design.mass_centre_design_m
-    r_wing[1] = 0.0
+    r_wing = _quarter_chord_centroid(design, main_wing)
     base = _run(design, a, b, v, r, 0.0, exclude=washed)
     tail = _in_downwash(design, washed, a, b, v, r, downwash_deg(design, main_wing, a, v, post)) if washed else 0.0
-    stall = _post_stall_rows(post, a, b, v, design)
+    stall = _post_stall_rows(post, a, b, v)
     wing = _run(design, a, b, v, r, 0.0, include={main_wing})
     wing_b0 = _run(design, a, 0.0 * b, v, r, 0.0, include={main_wing})
     rows_in, rows_out = [], []
@@ -405,10 +402,27 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
         rows_out.append(c)
         if progress is not None:
             progress(k + 1, len(rudder))
-    inputs = np.concatenate(rows_in)
-    outputs = np.concatenate(rows_out)
+    prov = _provenance(design, main_wing, washed, speed, post, k_induced, induced_info, ratio, fin_info)
+    return CoefficientTable(np.concatenate(rows_in), np.concatenate(rows_out), "body_frd", "wind", "deflection",
+                            tuple(design.mass_centre_design_m), prov)
+
+
+def _quarter_chord_centroid(design, surface: str) -> np.ndarray:
+    """The area centroid of a surface's quarter-chord points, from the mass centre (body axes), in
+    the symmetry plane (``y = 0``): where its side force acts (:func:`_side_force_fix`)."""
+    strips = design.geometry.surface(surface).strips()
+    areas = np.array([st.width_m * st.chord_m for st in strips])
+    quarter = np.array([st.mid_chord_m - 0.25 * st.chord_m * st.chord_axis for st in strips])
+    r = (areas[:, None] * quarter).sum(0) / areas.sum() - design.mass_centre_design_m
+    r[1] = 0.0
+    return r
+
+
+def _provenance(design, main_wing, washed, speed, post, k_induced, induced_info, ratio, fin_info) -> dict:
+    """The table's provenance: the tool, the geometry, the corrections with their figures, the
+    damping derivatives, and the drag budget and (with a downwash) the pitch stiffness at trim."""
     prov = {
-        "tool": f"AeroSandbox {asb.__version__} AeroBuildup (NeuralFoil sections), seawater rho "
+        "tool": f"AeroSandbox {_asb().__version__} AeroBuildup (NeuralFoil sections), seawater rho "
                 f"{design.water_density_kg_m3} kg/m^3, mu {SEAWATER['dynamic_viscosity_pa_s']} Pa s",
         "geometry": _relative_source(design.source),
         "date": _dt.date.today().isoformat(),
@@ -425,26 +439,25 @@ def analyse(design, grid: dict, progress=None) -> CoefficientTable:
                        "surfaces": [ps.describe() for ps in post]},
         "damping_derivatives": damping_derivatives(design, main_wing),
     }
-    prov["drag_budget"] = drag_budget(design, main_wing, washed, _reference_speed(speed), post, k_induced)
+    prov["drag_budget"] = aerobuildup_drag_budget(design, main_wing, washed, _reference_speed(speed), post,
+                                                  k_induced)
     if washed:
         prov["downwash"] = downwash_summary(design, main_wing, washed, speed, post)
-        prov["pitch_stiffness"] = pitch_stiffness(design, main_wing, washed, _reference_speed(speed), post,
-                                                  k_induced)
-    return CoefficientTable(inputs, outputs, "body_frd", "wind", "deflection",
-                            tuple(design.mass_centre_design_m), prov)
+        prov["pitch_stiffness"] = aerobuildup_pitch_stiffness(design, main_wing, washed, _reference_speed(speed),
+                                                              post, k_induced)
+    return prov
 
 
-def _post_stall_rows(post, a, b, v, design) -> np.ndarray:
+def _post_stall_rows(post, a, b, v) -> np.ndarray:
     """The post-stall increments of every surface at the table's rows: a body-axis force change in
     the x-z plane (the same at any sideslip), turned into the row's wind axes, and its moment."""
-
     out = np.zeros((len(a), 6))
     for ps in post:
         inc = ps.increment(a, v)
         ar = np.radians(a)
         fx = -inc[:, 0] * np.cos(ar) + inc[:, 1] * np.sin(ar)
         fz = -inc[:, 0] * np.sin(ar) - inc[:, 1] * np.cos(ar)
-        out[:, 0:3] += _body_to_wind(np.column_stack([fx, 0.0 * fx, fz]), ar, np.radians(b))
+        out[:, 0:3] += body_to_wind(np.column_stack([fx, 0.0 * fx, fz]), ar, np.radians(b))
         out[:, 4] += inc[:, 2]
     return out
 
@@ -460,7 +473,7 @@ def downwash_summary(design, main_wing, washed, speed, post) -> dict:
             "eps0_deg": round(float(eps0), 5), "deps_dalpha": round(float(slope), 5)}
 
 
-def drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
+def aerobuildup_drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
     """Drag per qbar S at trim (beta, r, rudder 0) by component: each surface's and body's profile
     drag (the washed surfaces at ``alpha - eps``), the airplane's induced drag, and the post-stall
     change (zero below the stall); they add up to the table's CD there."""
@@ -478,12 +491,11 @@ def drag_budget(design, main_wing, washed, v, post, k_induced) -> dict:
     return {"alpha_deg": float(a[0]), "speed_m_s": v, "parts": parts}
 
 
-def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg: float = 0.5) -> dict:
+def aerobuildup_pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg: float = 0.5) -> dict:
     """Longitudinal coefficients at trim (beta, r, rudder 0) with the downwash surfaces at the
     free stream (as AeroBuildup has them) and in the downwash: body-axis ``CX, CZ``, ``Cm`` about
     the mass centre, their alpha derivatives (per rad), the kite's ``CL_alpha`` and the washed
     surfaces' share of it, by central differences of AeroBuildup."""
-
     a0 = math.degrees(design.trim_alpha_rad)
     a = np.array([a0 - half_step_deg, a0, a0 + half_step_deg])
     z = np.zeros(3)
@@ -494,7 +506,7 @@ def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg
     for label, e in (("free_stream_tail", 0.0 * eps), ("downwash", eps)):
         tail = _in_downwash(design, washed, a, z, vv, z, e)
         c = _with_induced(rest + tail, k_induced)
-        f = _wind_to_body(c[:, 0:3], np.radians(a), z)
+        f = wind_to_body(c[:, 0:3], np.radians(a), z)
         h = math.radians(2.0 * half_step_deg)
         tail_cl = tail[:, 1]
         out[label] = {"cx": float(f[1, 0]), "cz": float(f[1, 2]), "cm": float(c[1, 4]),
@@ -505,9 +517,7 @@ def pitch_stiffness(design, main_wing, washed, v, post, k_induced, half_step_deg
 
 
 def _relative_source(source: str) -> str:
-    from pathlib import Path
-
-
+    """The design file's path relative to the repository (its name alone outside it)."""
     try:
         return str(Path(source).resolve().relative_to(configs_dir().resolve().parent))
     except ValueError:
