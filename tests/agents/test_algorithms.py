@@ -17,7 +17,7 @@ from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
 from agents import load_policy  # noqa: E402
-from agents.cli.resources import train  # noqa: E402
+from agents.cli import train  # noqa: E402
 from agents.rl.ars import VectorARS  # noqa: E402
 from agents.rl.vec_env import KiteVecEnv  # noqa: E402
 from kite_env import TidalKiteEnv  # noqa: E402

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("sb3_contrib")
 
-from agents.cli.resources import rl_table  # noqa: E402
+from agents.cli import rl_table  # noqa: E402
 
 SCENARIO = """
 [[scenarios]]

@@ -15,7 +15,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize  # noqa: E402
 
 from agents import load_policy  # noqa: E402
-from agents.cli.resources import evaluate, train  # noqa: E402
+from agents.cli import evaluate, train  # noqa: E402
 from agents.rl.vec_env import KiteVecEnv  # noqa: E402
 from kite_env import TidalKiteEnv  # noqa: E402
 from kite_env.evaluation.benchmark import load_suite, run_episode  # noqa: E402

@@ -8,7 +8,6 @@ import pytest
 
 from agents import make_agent
 from kite_env import load_design
-from kite_env.evaluation.benchmark import power_curve as reexported
 from kite_env.evaluation.benchmark import run_episode
 from kite_env.evaluation.energy import (
     HOURS_PER_YEAR,
@@ -60,7 +59,6 @@ def test_power_curve_of_the_baseline_is_its_settled_episode_power(tmp_path):
     agent = lambda design: make_agent("baseline", design=design)         # noqa: E731
     curve = power_curve(agent, "deep_green", [0.3, 1.2], seeds=(3,), directions_deg=(200.0,), duration_s=120.0,
                         settle_s=20.0, executor="serial")
-    assert reexported is power_curve
     assert curve.bins[0]["ended"] == 1 and curve.cut_in_m_s == 1.2
     sc = {"design": "deep_green", "depth": curve.conditions["start_depth_m"], "duration_s": 120.0, "seed": 3,
           "flow": {"speed": 1.2, "direction_deg": 200.0, "turbulence_intensity": 0.05, "turbulence_time_s": 10.0,
