@@ -75,7 +75,8 @@ def compare(specs: list[str], suite: str, out_root: Path) -> dict[str, dict]:
     return named
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env benchmark`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env benchmark", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--agent", default="baseline")
@@ -84,7 +85,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
     ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     pin_to_cpus(args.cpu)
     set_threads(args.threads)
     if args.compare:

@@ -114,7 +114,8 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
     return out / "learning_curve.png"
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env evaluate`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env evaluate", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("model", type=Path)
@@ -122,7 +123,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/evaluate"))
     ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
     ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     pin_to_cpus(args.cpu)
     set_threads(args.threads)
     model = model_path(args.model)

@@ -35,8 +35,10 @@ def speed_text(v: float | None) -> str:
     return "none" if v is None else f"{v:.2f} m/s"
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env power-curve`` (the docs' command-line page is generated from it)."""
+    ap = argparse.ArgumentParser(prog="kite-env power-curve", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--design", default="deep_green")
     ap.add_argument("--agent", default="baseline", help="baseline, constant, random or a saved SB3 model")
     ap.add_argument("--speeds", type=float, nargs="+", default=None, help="flow speeds, m/s (default 0.3:2.5:0.1)")
@@ -49,7 +51,11 @@ def main(argv=None) -> int:
     ap.add_argument("--executor", default="local", choices=("local", "serial", "ray"))
     ap.add_argument("--site", default="example", help="site for the annual energy, or 'none'")
     ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
 
     n = len(args.speeds or DEFAULT_SPEEDS_M_S) * len(args.seeds) * len(args.directions)
     with tqdm(total=n, desc=f"power curve of {label(args.agent)} on {args.design}", unit="episode") as bar:

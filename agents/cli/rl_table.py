@@ -416,7 +416,8 @@ def plot_curves(report: dict, out: Path) -> Path | None:
     return path
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env rl-table`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env rl-table", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="default", help="a table config in configs/rl_table/ or a path")
@@ -434,7 +435,11 @@ def main(argv=None) -> int:
     ap.add_argument("--hyperparams", nargs="*", default=[], help="key=value overrides for every run")
     ap.add_argument("--out", type=Path, default=Path("out/rl_table"))
     ap.add_argument("--report-only", action="store_true", help="only the table of the runs already in --out")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     cfg = table_config(args.config, args)
     cpus = sorted(os.sched_getaffinity(0)) if args.cpus is None else [int(c) for c in args.cpus.split(",")]
     args.out.mkdir(parents=True, exist_ok=True)

@@ -52,7 +52,8 @@ def plant_metrics(traj, plant: KitePlant, stop_on: tuple[str, ...]) -> dict:
                            plant.flow.water_depth_m, stop is not None, stop is None, stop["kind"] if stop else "")
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env simulate`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env simulate", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", choices=sorted(CASES), help="a predefined case (overrides the flags below)")
@@ -67,7 +68,11 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=300.0, help="s")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
 
     reference = None
     if args.case or args.rudder_deg is not None:

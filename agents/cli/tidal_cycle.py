@@ -37,8 +37,10 @@ from kite_env.evaluation.energy import PowerCurve
 from kite_env.evaluation.tidal import run_tidal_cycle
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env tidal-cycle`` (the docs' command-line page is generated from it)."""
+    ap = argparse.ArgumentParser(prog="kite-env tidal-cycle", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--design", default="deep_green")
     ap.add_argument("--agent", default="baseline", help="baseline, constant, random or a saved SB3 model")
     ap.add_argument("--cycles", type=float, default=1.0, help="tidal cycles (periods of M2)")
@@ -54,7 +56,11 @@ def main(argv=None) -> int:
     ap.add_argument("--park-speed", type=float, default=None, help="m/s (default 1.1 x the curve's cut-in)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
 
     curve_path = args.power_curve or default_curve_path(args.design, args.agent) / "power_curve.json"
     if not curve_path.exists():

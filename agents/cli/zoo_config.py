@@ -101,12 +101,17 @@ def zoo_yaml(algo: str, train_dir: Path) -> str:
     return "\n".join(head + body) + "\n"
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env zoo-config`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env zoo-config", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=None, help="folder of the YAML files (default configs/zoo)")
     ap.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 on a difference")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     out = args.out or configs_dir() / "zoo"
     stale = []
     for algo in SOURCES:
