@@ -1,0 +1,8 @@
+"""``python -m agents.cli COMMAND ...``: the ``kite-env`` console command (rl-table runs its
+trainings and benchmarks this way, with the interpreter it runs on)."""
+
+import sys
+
+from agents.cli import main
+
+sys.exit(main())
