@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import shutil
 import sys
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import numpy as np
 from agents import make_agent
 from agents.cli.benchmark import compare
 from agents.cli.resources import pin_to_cpus, set_threads
-from agents.rl.sb3 import model_path
+from agents.rl.runs import EVALUATIONS_FILE, model_path, read_evaluations, run_metadata
 from kite_env.evaluation.benchmark import aggregate, run_suite
 
 CURVE_POINTS = 1000       # rows of a learning_curve.csv at most (shipped beside a model)
@@ -40,15 +41,6 @@ def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.cumsum(lengths), returns
 
 
-def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:
-    """The columns of a run's ``evaluations.csv`` (``agents.cli.train.EVALUATION_COLUMNS``)."""
-    if not path.exists():
-        return None
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else None
-
-
 def learning_curve(model_dir: Path, out: Path) -> Path | None:
     """Plot a run's learning curve and write it as CSV: the training episodes' returns (rolling
     mean; episodes of a DAgger warm start sit at negative timesteps, its samples come before the
@@ -56,8 +48,6 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
     electrical power, terminations) against the baseline's power on that suite. From the run's
     ``monitor.csv`` and ``evaluations.csv`` (beside a model or in its run's folder), or from the
     ``learning_curve.csv`` and ``evaluations.csv`` shipped beside a model."""
-    from agents.rl.sb3 import run_metadata
-
     run = next((d for d in (model_dir, model_dir.parent) if (d / "monitor.csv").exists()), None)
     meta = run_metadata(model_dir / "model.zip")
     if run is not None:
@@ -67,10 +57,10 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
         smooth = np.convolve(returns, np.ones(window) / window, mode="valid")
         curve = np.column_stack([steps[window - 1:], smooth])
         curve = curve[np.unique(np.linspace(0, len(curve) - 1, CURVE_POINTS).astype(int))]   # a plot's worth
-        evals = read_evaluations(run / "evaluations.csv")
+        evals = read_evaluations(run / EVALUATIONS_FILE)
     elif (model_dir / "learning_curve.csv").exists():
         curve = np.loadtxt(model_dir / "learning_curve.csv", delimiter=",", skiprows=1, ndmin=2)
-        evals = read_evaluations(model_dir / "evaluations.csv")
+        evals = read_evaluations(model_dir / EVALUATIONS_FILE)
     else:
         return None
     import matplotlib
@@ -86,9 +76,7 @@ def learning_curve(model_dir: Path, out: Path) -> Path | None:
     suite = str((meta.get("hyperparams", {}).get("eval") or {}).get("suite", "quick"))
     if evals is not None:
         if (run is not None) and out.resolve() != run.resolve():
-            import shutil
-
-            shutil.copy(run / "evaluations.csv", out / "evaluations.csv")
+            shutil.copy(run / EVALUATIONS_FILE, out / EVALUATIONS_FILE)
         base = aggregate(run_suite(lambda d: make_agent("baseline", design=d), suite))
         t = evals["timesteps"] / 1e6
         axes[1].plot(t, evals["mean_power_kw"], "o-", label=f"evaluations on the {Path(suite).stem} suite")

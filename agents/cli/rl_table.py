@@ -35,6 +35,7 @@ import json
 import os
 import queue
 import shlex
+import shutil
 import subprocess
 import sys
 import threading
@@ -43,7 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.rl.sb3 import ALGORITHMS, META_FILE, MODEL_FILE
+from agents.rl.runs import ALGORITHMS, EVALUATIONS_FILE, META_FILE, MODEL_FILE
+from agents.rl.runs import read_evaluations as read_columns
+from agents.rl.train_config import load_config, parse_overrides
 from kite_env._config import configs_dir, load_toml, resolve_config
 
 RUNS_DIR = "runs"
@@ -92,8 +95,6 @@ def train_config_path(name: str) -> Path:
 
 def eval_suite_of(config: Path, hyperparams: list[str]) -> str:
     """The suite a run's EvalCallback selects its best model on (the config's, or an override's)."""
-    from agents.cli.train import load_config, parse_overrides
-
     cfg = load_config(config, parse_overrides(hyperparams))
     return str((cfg.get("eval") or {}).get("suite", "quick"))
 
@@ -184,8 +185,6 @@ def schedule(cfg: dict, out: Path, cpus: list[int], extra: list[str]) -> list[st
             if retrain:
                 def train(core, a=algo_name, c=config, s=seed, r=run, h=hyper):
                     if r.exists():                       # cut off: its budget cannot be resumed
-                        import shutil
-
                         shutil.rmtree(r)
                     return kite_env_command("train", "--algo", a, "--config", c, "--seed", s, "--time-budget-min",
                                             cfg["budget_min"], "--budget-clock", cfg["clock"], "--cpu", core,
@@ -228,10 +227,8 @@ def suite_figures(results_json: Path) -> dict:
 
 
 def read_evaluations(run: Path) -> dict[str, np.ndarray] | None:
-    """A run's ``evaluations.csv`` by column name (``agents.cli.train.EVALUATION_COLUMNS``)."""
-    from agents.cli.evaluate import read_evaluations as read_columns
-
-    return read_columns(run / "evaluations.csv")
+    """A run's ``evaluations.csv`` by column name (``agents.rl.runs.EVALUATION_COLUMNS``)."""
+    return read_columns(run / EVALUATIONS_FILE)
 
 
 def curve_points(evals: dict[str, np.ndarray], clock: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

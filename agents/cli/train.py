@@ -54,75 +54,49 @@ import os
 import shlex
 import sys
 import time
-import tomllib
 from pathlib import Path
 
-import numpy as np
+from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from agents.cli.resources import pin_to_cpus, set_threads
-from agents.rl.sb3 import ALGORITHMS
+from agents.rl.callbacks import RunClock, SuiteEval, TimeBudget
+from agents.rl.imitation import dagger
+from agents.rl.residual import ResidualVecEnv
+from agents.rl.runs import (
+    ALGORITHMS,
+    BEST_DIR,
+    CHECKPOINT_DIR,
+    EVALUATION_COLUMNS,
+    EVALUATIONS_FILE,
+    META_FILE,
+    MODEL_FILE,
+    NORMALIZE_FILE,
+    statistics_path,
+)
+from agents.rl.sb3 import algorithm_class
+from agents.rl.schedules import CriticWarmupClipRange
+from agents.rl.train_config import (
+    ENV_ID,
+    META_KEYS,
+    SELECTIONS,
+    hyperparameters,
+    load_config,
+    parse_overrides,
+    policy_kwargs,
+    warm_start_steps,
+)
+from agents.rl.vec_env import KiteVecEnv
+from kite_env.evaluation.benchmark import load_suite
 
-ENV_ID = "TidalKite-v0"
-META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "design_env_kwargs", "design_randomisation",
-             "normalize", "eval", "checkpoint_freq_steps", "behaviour_cloning", "residual", "critic_warmup_fraction")
-BEST_DIR = "best"
-CHECKPOINT_DIR = "checkpoints"
-EVALUATIONS_FILE = "evaluations.csv"      # one row per evaluation on the eval suite:
-EVALUATION_COLUMNS = ("timesteps", "wall_clock_s", "cpu_time_s", "mean_return", "mean_power_kw", "terminations")
-SELECTIONS = ("power", "return")           # eval.select: which evaluation is the best
-
-
-def parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise SystemExit(f"--hyperparams: expected key=value, got {item!r}")
-        key, value = item.split("=", 1)
-        try:
-            out[key] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key] = value
-    return out
-
-
-def load_config(path: Path, overrides: dict | None = None) -> dict:
-    """The ``["TidalKite-v0"]`` table of a training config, with overrides."""
-    with open(path, "rb") as f:
-        all_cfg = tomllib.load(f)
-    if ENV_ID not in all_cfg:
-        raise SystemExit(f"{path}: no [\"{ENV_ID}\"] table (hyperparameters are keyed by the env id)")
-    return {**all_cfg[ENV_ID], **(overrides or {})}
-
-
-def warm_start_steps(bc: dict, total: int, n_timesteps: float) -> tuple[int, int]:
-    """DAgger's teacher and per-round vector steps for a run of ``total`` timesteps: the config's
-    counts are for its ``n_timesteps``."""
-    scale = total / float(n_timesteps)
-    teacher = max(1, round(int(bc["teacher_steps"]) * scale))
-    per_round = max(1, round(int(bc.get("round_steps", bc["teacher_steps"])) * scale))
-    return teacher, per_round
+# the names this module has always offered (the config's readers, the run's files)
+__all__ = ["ENV_ID", "META_KEYS", "SELECTIONS", "BEST_DIR", "CHECKPOINT_DIR", "EVALUATIONS_FILE",
+           "EVALUATION_COLUMNS", "parse_overrides", "load_config", "policy_kwargs", "warm_start_steps",
+           "build_parser", "main"]
 
 
-class _warm_clip:                              # noqa: N801 - a schedule, called like a function
-    """PPO clip range: 0.005 for the first ``fraction`` of the run, then ``clip`` (picklable)."""
-
-    def __init__(self, clip: float, fraction: float):
-        self.clip, self.fraction = clip, fraction
-
-    def __call__(self, progress_remaining: float) -> float:
-        return 0.005 if progress_remaining > 1.0 - self.fraction else self.clip
-
-
-def policy_kwargs(raw: dict) -> dict:
-    import torch
-
-    kw = dict(raw)
-    if "activation_fn" in kw:
-        kw["activation_fn"] = getattr(torch.nn, kw["activation_fn"])
-    return kw
-
-
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``kite-env train`` (the docs' command-line page is generated from it)."""
     ap = argparse.ArgumentParser(prog="kite-env train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--algo", required=True, choices=ALGORITHMS)
@@ -142,55 +116,43 @@ def main(argv=None) -> int:
     ap.add_argument("--hyperparams", nargs="*", default=[], help="key=value overrides (TOML values)")
     ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/<algo>_s<seed>_<time>)")
     ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """The command line, with the checks argparse cannot make."""
+    args = build_parser().parse_args(argv)
     if args.time_budget_min is not None and args.time_budget_min <= 0:
         raise SystemExit(f"--time-budget-min: must be positive, got {args.time_budget_min}")
+    return args
 
-    pin_to_cpus(args.cpu)
-    set_threads(args.threads)
-    t_start = time.perf_counter()
-    cpu_start = time.process_time()
-    load_start = os.getloadavg()
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.rl.sb3 import META_FILE, MODEL_FILE, NORMALIZE_FILE, algorithm_class, statistics_path
-    from agents.rl.vec_env import KiteVecEnv
-    from kite_env.evaluation.benchmark import load_suite
+def training_kites(algo: str, designs: dict, hyper: dict) -> tuple[dict, int]:
+    """The training VecEnv's kites of each design and the block of kites one policy flies: for ARS
+    each design's kites per candidate times its ``2 n_delta`` candidates, else the config's."""
+    if algo != "ars":
+        return designs, 1
+    if "n_eval_episodes" in hyper:
+        raise SystemExit("ars: n_eval_episodes follows from designs (kites per candidate); do not give it")
+    pop = 2 * int(hyper.get("n_delta", 8))
+    return {d: int(n) * pop for d, n in designs.items()}, pop
 
-    cfg = load_config(args.config, parse_overrides(args.hyperparams))
-    hyper = {k: v for k, v in cfg.items() if k not in META_KEYS}
-    if "policy_kwargs" in hyper:
-        hyper["policy_kwargs"] = policy_kwargs(hyper["policy_kwargs"])
-    total = int(args.total_timesteps if args.total_timesteps is not None else cfg["n_timesteps"])
-    designs = cfg.get("designs", {"deep_green": 16})
-    train_kites = designs
-    pop = 1
-    if args.algo == "ars":
-        if "n_eval_episodes" in hyper:
-            raise SystemExit("ars: n_eval_episodes follows from designs (kites per candidate); do not give it")
-        pop = 2 * int(hyper.get("n_delta", 8))
-        train_kites = {d: int(n) * pop for d, n in designs.items()}
+
+def with_residual(venv, residual: dict | None, env_kwargs: dict):
+    """A VecEnv as the policy sees it: with the baseline's command, for a residual policy."""
+    return venv if residual is None else ResidualVecEnv(venv, float(residual["scale"]), env_kwargs)
+
+
+def training_env(args, cfg: dict, train_kites: dict, block: int, run: Path):
+    """The training VecEnv (``VecNormalize`` over ``VecMonitor`` over the native vector env, as the
+    policy sees it) and the design groups' factors of its kites: the normaliser's statistics are
+    those saved with ``--resume``'s model, or new."""
     env_kwargs = cfg.get("env_kwargs", {})
-    run = args.out or Path("runs") / f"{args.algo}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
-    run.mkdir(parents=True, exist_ok=True)
-    warm_start = not (args.no_warm_start or args.resume)
-
-    residual = cfg.get("residual")
-    if residual is not None and cfg.get("behaviour_cloning"):
-        raise SystemExit("residual and behaviour_cloning: choose one warm start")
-
-    def with_residual(v):
-        from agents.rl.residual import ResidualVecEnv
-
-        return v if residual is None else ResidualVecEnv(v, float(residual["scale"]), env_kwargs)
-
-    design_kwargs = cfg.get("design_env_kwargs", {})
-    venv = KiteVecEnv.make(train_kites, design_kwargs, cfg.get("design_randomisation"), args.seed,
-                           block=pop if args.algo == "ars" else 1, **env_kwargs)
+    venv = KiteVecEnv.make(train_kites, cfg.get("design_env_kwargs", {}), cfg.get("design_randomisation"),
+                           args.seed, block=block, **env_kwargs)
     group_factors = venv.group_factors
     venv.seed(args.seed)
-    venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")))
+    venv = with_residual(VecMonitor(venv, filename=str(run / "monitor.csv")), cfg.get("residual"), env_kwargs)
     if args.resume:
         stats = statistics_path(args.resume)
         if not stats.exists():
@@ -199,162 +161,158 @@ def main(argv=None) -> int:
         venv.training = True
     else:
         venv = VecNormalize(venv, **cfg.get("normalize", {}))
+    return venv, group_factors
+
+
+def evaluation_env(cfg: dict, suite: list[dict]):
+    """The VecEnv of the evaluations: one kite per scenario of the suite, its observations
+    normalised by the training statistics (synchronised by EvalCallback), the reward left raw."""
+    env_kwargs = cfg.get("env_kwargs", {})
+    venv = KiteVecEnv.for_suite(suite, cfg.get("design_env_kwargs", {}), **env_kwargs)
+    return VecNormalize(with_residual(VecMonitor(venv), cfg.get("residual"), env_kwargs),
+                        training=False, norm_reward=False)
+
+
+def build_model(args, cfg: dict, hyper: dict, venv, run: Path):
+    """A new model of the algorithm on the training env, or ``--resume``'s."""
     algo = algorithm_class(args.algo)
     if args.resume:
-        model = algo.load(str(args.resume), env=venv, tensorboard_log=str(run / "tb"), device="cpu")
-    else:
-        model = algo(cfg.get("policy", "MlpPolicy"), venv, seed=args.seed, tensorboard_log=str(run / "tb"),
-                     device="cpu", verbose=0, **hyper)
+        return algo.load(str(args.resume), env=venv, tensorboard_log=str(run / "tb"), device="cpu")
+    return algo(cfg.get("policy", "MlpPolicy"), venv, seed=args.seed, tensorboard_log=str(run / "tb"),
+                device="cpu", verbose=0, **hyper)
 
-    meta = {"algo": args.algo, "env_id": ENV_ID, "designs": designs, "env_kwargs": env_kwargs,
+
+def run_metadata(args, argv, cfg: dict, warm_start: bool, group_factors, load_start) -> dict:
+    """The run's ``policy.json`` as written at its start (completed at its end)."""
+    return {"algo": args.algo, "env_id": ENV_ID, "designs": cfg.get("designs", {"deep_green": 16}),
+            "env_kwargs": cfg.get("env_kwargs", {}),
             "config": str(args.config), "hyperparams": {k: v for k, v in cfg.items() if k != "policy_kwargs"},
             "policy_kwargs": cfg.get("policy_kwargs", {}), "seed": args.seed, "timesteps": None,
-            "warm_start": warm_start, "behaviour_cloning": None, "residual": residual, "threads": args.threads,
+            "warm_start": warm_start, "behaviour_cloning": None, "residual": cfg.get("residual"),
+            "threads": args.threads,
             "resumed_from": str(args.resume) if args.resume else None,
-            "design_env_kwargs": design_kwargs, "design_factors": group_factors,
+            "design_env_kwargs": cfg.get("design_env_kwargs", {}), "design_factors": group_factors,
             "time_budget_min": args.time_budget_min, "budget_clock": args.budget_clock, "cpu": args.cpu,
             "load_average_start": load_start,
             "command": shlex.join(["kite-env", "train", *(sys.argv[1:] if argv is None else argv)])}
-    (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")    # checkpoints find it here
 
-    bc = cfg.get("behaviour_cloning")
+
+def write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+def behaviour_cloning(args, cfg: dict, total: int, venv, model) -> dict:
+    """The DAgger warm start (:mod:`agents.rl.imitation`) of PPO's policy from the baseline: its
+    report (samples, action MSE per round, the step counts) for ``policy.json``."""
+    bc = cfg["behaviour_cloning"]
+    if args.algo != "ppo":
+        raise SystemExit("behaviour_cloning: a warm start of PPO's actor-critic policy only")
+    teacher_steps, round_steps = warm_start_steps(bc, total, cfg["n_timesteps"])
+    report = dagger(venv, model.policy, teacher_steps, int(bc.get("rounds", 3)), round_steps,
+                    int(bc.get("epochs", 10)), int(bc.get("batch_size", 4096)),
+                    float(bc.get("lr", 1e-3)), args.seed, progress=not args.no_progress,
+                    env_config=cfg.get("env_kwargs", {}))
+    report.update(teacher_steps=teacher_steps, round_steps=round_steps)
+    print(f"imitation: {report['samples']} labelled samples, action MSE per round {report['mse']}")
+    venv.reset()
+    return report
+
+
+def critic_warmup(args, cfg: dict, model) -> None:
+    """PPO trains the critic first: the warm-started policy barely moves for ``critic_warmup_fraction``
+    of the run (:class:`agents.rl.schedules.CriticWarmupClipRange`)."""
+    if args.algo != "ppo":
+        raise SystemExit("critic_warmup_fraction: a PPO clip-range schedule only")
+    model.clip_range = CriticWarmupClipRange(float(cfg.get("clip_range", 0.2)),
+                                             float(cfg["critic_warmup_fraction"]))
+
+
+def warm_starts(args, cfg: dict, total: int, venv, model, meta: dict) -> float:
+    """The config's warm starts (behaviour cloning, critic warm-up) unless skipped; their seconds."""
     t_warm = time.perf_counter()
-    if bc and warm_start:
-        if args.algo != "ppo":
-            raise SystemExit("behaviour_cloning: a warm start of PPO's actor-critic policy only")
-        from agents.rl.imitation import dagger
+    if cfg.get("behaviour_cloning") and meta["warm_start"]:
+        meta["behaviour_cloning"] = behaviour_cloning(args, cfg, total, venv, model)
+    if float(cfg.get("critic_warmup_fraction", 0.0)) > 0.0 and meta["warm_start"]:
+        critic_warmup(args, cfg, model)
+    return time.perf_counter() - t_warm
 
-        teacher_steps, round_steps = warm_start_steps(bc, total, cfg["n_timesteps"])
-        meta["behaviour_cloning"] = dagger(venv, model.policy, teacher_steps, int(bc.get("rounds", 3)), round_steps,
-                                           int(bc.get("epochs", 10)), int(bc.get("batch_size", 4096)),
-                                           float(bc.get("lr", 1e-3)), args.seed, progress=not args.no_progress,
-                                           env_config=env_kwargs)
-        meta["behaviour_cloning"].update(teacher_steps=teacher_steps, round_steps=round_steps)
-        print(f"imitation: {meta['behaviour_cloning']['samples']} labelled samples, action MSE per round "
-              f"{meta['behaviour_cloning']['mse']}")
-        venv.reset()
-    warm = float(cfg.get("critic_warmup_fraction", 0.0))
-    if warm > 0.0 and warm_start:
-        if args.algo != "ppo":
-            raise SystemExit("critic_warmup_fraction: a PPO clip-range schedule only")
-        # the critic learns first: the warm-started policy barely moves (clip 0.005) for a while
-        model.clip_range = _warm_clip(float(cfg.get("clip_range", 0.2)), warm)
-    warm_s = time.perf_counter() - t_warm
 
+def callbacks(args, cfg: dict, venv, run: Path, clock: RunClock, meta: dict) -> tuple[list, TimeBudget | None]:
+    """SB3's checkpoints, the evaluations on the eval suite (with the best saved in ``best/``) and
+    the time budget, if any (returned apart too: it says whether it stopped the run)."""
     n_envs = venv.num_envs
     ev = cfg.get("eval", {})
     suite = load_suite(ev.get("suite", "quick"))
-    eval_env = VecNormalize(with_residual(VecMonitor(KiteVecEnv.for_suite(suite, design_kwargs, **env_kwargs))),
-                            training=False, norm_reward=False)
-    best = run / BEST_DIR
-
+    eval_env = evaluation_env(cfg, suite)
     select = ev.get("select", "power")
     if select not in SELECTIONS:
         raise SystemExit(f"eval.select: {select!r} is not one of {list(SELECTIONS)}")
-
-    class SuiteEval(EvalCallback):
-        """EvalCallback on a benchmark suite (one kite per scenario, one episode each) that measures
-        what the benchmark measures: the mean over scenarios of each episode's mean electrical power
-        and the terminations, with the return. Each evaluation goes to ``evaluations.csv`` with the
-        wall-clock and CPU time (learning curves against time). The best evaluation (``select``:
-        ``power``, the fewest terminations and then the highest mean power; or ``return``, SB3's mean
-        return) is saved in ``best/`` with the training statistics of that moment and its metadata."""
-
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            self.best_score = None
-
-        def _log_success_callback(self, locals_, globals_):
-            super()._log_success_callback(locals_, globals_)
-            i, info = locals_["i"], locals_["info"]     # called for the steps of each kite's own episode only
-            self._energy[i] += info["power_w"]
-            self._samples[i] += 1
-            if locals_["done"] and info.get("termination_reason"):
-                self._ends += 1
-
-        def _on_step(self) -> bool:
-            if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
-                return True
-            self._energy = np.zeros(self.eval_env.num_envs)
-            self._samples = np.zeros(self.eval_env.num_envs)
-            self._ends = 0
-            result = super()._on_step()
-            power_kw = float(np.mean(self._energy / np.maximum(self._samples, 1))) / 1e3
-            self.logger.record("eval/mean_power_kw", power_kw)
-            self.logger.record("eval/terminations", self._ends)
-            new = not (run / EVALUATIONS_FILE).exists()
-            with open(run / EVALUATIONS_FILE, "a") as f:
-                if new:
-                    f.write(",".join(EVALUATION_COLUMNS) + "\n")
-                f.write(f"{self.num_timesteps},{time.perf_counter() - t_start:.2f},"
-                        f"{time.process_time() - cpu_start:.2f},{self.last_mean_reward:.6g},{power_kw:.6g},"
-                        f"{self._ends}\n")
-            score = (-self._ends, power_kw) if select == "power" else (self.last_mean_reward,)
-            if self.best_score is None or score > self.best_score:
-                self.best_score = score
-                self.save_best(power_kw)
-            return result
-
-        def save_best(self, power_kw: float) -> None:
-            best.mkdir(exist_ok=True)
-            steps = int(self.num_timesteps)
-            self.model.save(str(best / MODEL_FILE))
-            venv.save(str(best / NORMALIZE_FILE))
-            (best / META_FILE).write_text(json.dumps(
-                {**meta, "timesteps": steps, "selected": f"best evaluation on the suite {ev.get('suite', 'quick')} "
-                 f"by {select}", "selected_at_timesteps": steps, "selected_mean_return": float(self.last_mean_reward),
-                 "selected_mean_power_kw": power_kw, "selected_terminations": self._ends,
-                 "selected_at_wall_clock_s": round(time.perf_counter() - t_start, 2),
-                 "selected_at_cpu_time_s": round(time.process_time() - cpu_start, 2)}, indent=1) + "\n")
-
-    class TimeBudget(BaseCallback):
-        """Ends the run once the budget, counted from the run's start, is spent: wall-clock time, or
-        the process's CPU time (fair between runs on a loaded machine)."""
-
-        def __init__(self, budget_s: float, clock: str):
-            super().__init__()
-            self.budget_s = budget_s
-            self.elapsed = (lambda: time.process_time() - cpu_start) if clock == "cpu" else \
-                (lambda: time.perf_counter() - t_start)
-            self.stopped_at = None
-
-        def _on_step(self) -> bool:
-            if self.elapsed() < self.budget_s:
-                return True
-            self.stopped_at = int(self.num_timesteps)
-            return False
-
-    callbacks = [
+    out = [
         CheckpointCallback(save_freq=max(1, int(cfg.get("checkpoint_freq_steps", 1e6)) // n_envs),
                            save_path=str(run / CHECKPOINT_DIR), save_vecnormalize=True),
-        SuiteEval(eval_env, n_eval_episodes=len(suite), eval_freq=max(1, int(ev.get("freq_steps", 5e5)) // n_envs),
+        SuiteEval(eval_env, run, run / BEST_DIR, clock, select, ev.get("suite", "quick"), meta, venv,
+                  n_eval_episodes=len(suite), eval_freq=max(1, int(ev.get("freq_steps", 5e5)) // n_envs),
                   best_model_save_path=None, log_path=str(run), deterministic=True, verbose=0),
     ]
     budget = None
     if args.time_budget_min is not None:
-        budget = TimeBudget(60.0 * args.time_budget_min, args.budget_clock)
-        callbacks.append(budget)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=total, callback=callbacks, progress_bar=not args.no_progress,
-                reset_num_timesteps=args.resume is None)
-    learn_s = time.perf_counter() - t0
+        budget = TimeBudget(60.0 * args.time_budget_min, args.budget_clock, clock)
+        out.append(budget)
+    return out, budget
+
+
+def save_final(model, venv, run: Path, clock: RunClock, meta: dict, warm_s: float, learn_s: float,
+               budget: TimeBudget | None) -> None:
+    """The final model with its statistics, and the run's totals in its ``policy.json`` and in the
+    best evaluation's."""
     model.save(str(run / MODEL_FILE))
     venv.save(str(run / NORMALIZE_FILE))
-    wall = time.perf_counter() - t_start
+    wall = clock.wall_s()
     steps = int(model.num_timesteps)
-    meta.update(timesteps=steps, wall_clock_s=wall, cpu_time_s=time.process_time() - cpu_start, warm_start_s=warm_s,
+    meta.update(timesteps=steps, wall_clock_s=wall, cpu_time_s=clock.cpu_s(), warm_start_s=warm_s,
                 learn_s=learn_s,
                 env_steps_per_s=steps / max(wall, 1e-9),
                 stopped_by="time_budget" if budget is not None and budget.stopped_at is not None else "timesteps",
                 load_average_end=os.getloadavg())
-    (run / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
+    write_json(run / META_FILE, meta)
+    best = run / BEST_DIR
     if (best / META_FILE).exists():                # the best one's metadata gains the run's totals
         best_meta = json.loads((best / META_FILE).read_text())
         best_meta.update(wall_clock_s=wall, run_timesteps=steps, env_steps_per_s=meta["env_steps_per_s"],
                          stopped_by=meta["stopped_by"])
-        (best / META_FILE).write_text(json.dumps(best_meta, indent=1) + "\n")
+        write_json(best / META_FILE, best_meta)
     print(f"trained {steps} steps in {wall / 60:.1f} min ({meta['env_steps_per_s']:.0f} env-steps/s end to end, "
           f"stopped by {meta['stopped_by']}); wrote {run}/")
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    pin_to_cpus(args.cpu)
+    set_threads(args.threads)
+    clock = RunClock()
+    load_start = os.getloadavg()
+
+    cfg = load_config(args.config, parse_overrides(args.hyperparams))
+    hyper = hyperparameters(cfg)
+    total = int(args.total_timesteps if args.total_timesteps is not None else cfg["n_timesteps"])
+    train_kites, block = training_kites(args.algo, cfg.get("designs", {"deep_green": 16}), hyper)
+    run = args.out or Path("runs") / f"{args.algo}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+    run.mkdir(parents=True, exist_ok=True)
+    warm_start = not (args.no_warm_start or args.resume)
+    if cfg.get("residual") is not None and cfg.get("behaviour_cloning"):
+        raise SystemExit("residual and behaviour_cloning: choose one warm start")
+
+    venv, group_factors = training_env(args, cfg, train_kites, block, run)
+    model = build_model(args, cfg, hyper, venv, run)
+    meta = run_metadata(args, argv, cfg, warm_start, group_factors, load_start)
+    write_json(run / META_FILE, meta)                # checkpoints find it here
+    warm_s = warm_starts(args, cfg, total, venv, model, meta)
+    callback_list, budget = callbacks(args, cfg, venv, run, clock, meta)
+
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=total, callback=callback_list, progress_bar=not args.no_progress,
+                reset_num_timesteps=args.resume is None)
+    save_final(model, venv, run, clock, meta, warm_s, time.perf_counter() - t0, budget)
     return 0
 
 

@@ -19,7 +19,7 @@ import math
 import sys
 from pathlib import Path
 
-from agents.cli.train import ENV_ID, load_config
+from agents.rl.train_config import ENV_ID, load_config
 from kite_env._config import configs_dir
 
 # RL Zoo's algorithm name (and file) <- configs/train/<source>.toml. ARS is left out: this project's

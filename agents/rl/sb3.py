@@ -2,22 +2,25 @@
 
 from __future__ import annotations
 
-import json
 import pickle
-import re
-from pathlib import Path
 
 import numpy as np
+import sb3_contrib
+import stable_baselines3 as sb3
 
 from agents.base import Agent
+from agents.rl.ars import VectorARS
+from agents.rl.residual import ResidualPolicy
+from agents.rl.runs import (  # noqa: F401 - the run's files, importable from here as before
+    ALGORITHMS,
+    META_FILE,
+    MODEL_FILE,
+    NORMALIZE_FILE,
+    model_path,
+    run_metadata,
+    statistics_path,
+)
 
-# the algorithms ``kite-env train --algo`` knows: SB3's, then sb3-contrib's (ARS through its batched
-# evaluation on the native vector env, agents.rl.ars)
-ALGORITHMS = ("ppo", "sac", "td3", "tqc", "recurrentppo", "ars")
-MODEL_FILE = "model.zip"
-NORMALIZE_FILE = "vecnormalize.pkl"
-META_FILE = "policy.json"
-_CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps")
 # what a policy needs to act leaves out the training schedules: a model saves them pickled, by the
 # module path of the function that made them, which a later layout of the code need not have
 INFERENCE_OBJECTS = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0,
@@ -25,49 +28,14 @@ INFERENCE_OBJECTS = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_r
 
 
 def algorithm_class(name: str):
-    """The SB3 class of an algorithm of :data:`ALGORITHMS` (sb3-contrib imported only when asked)."""
+    """The SB3 class of an algorithm of :data:`ALGORITHMS`."""
     if name not in ALGORITHMS:
         raise ValueError(f"algo: {name!r} is not one of {list(ALGORITHMS)}")
     if name in ("ppo", "sac", "td3"):
-        import stable_baselines3 as sb3
-
         return getattr(sb3, name.upper())
     if name == "ars":
-        from agents.rl.ars import VectorARS
-
         return VectorARS
-    import sb3_contrib
-
     return {"tqc": sb3_contrib.TQC, "recurrentppo": sb3_contrib.RecurrentPPO}[name]
-
-
-def model_path(path) -> Path:
-    """A model file, or the ``model.zip`` of a folder."""
-    path = Path(path)
-    return path / MODEL_FILE if path.is_dir() else path
-
-
-def statistics_path(model) -> Path:
-    """Where the VecNormalize statistics saved at the same moment as a model are: ``vecnormalize.pkl``
-    beside ``model.zip`` (a run's final model, ``best/``); ``rl_model_vecnormalize_N_steps.pkl``
-    beside SB3's checkpoint ``rl_model_N_steps.zip``; RL Zoo's ``ENV_ID/vecnormalize.pkl`` beside its
-    final model ``ENV_ID.zip`` (RL Zoo keeps no statistics of the moment of its ``best_model.zip`` or
-    of its checkpoints)."""
-    model = model_path(model)
-    m = _CHECKPOINT.fullmatch(model.stem)
-    if m:
-        return model.parent / f"{m['prefix']}_vecnormalize_{m['steps']}_steps.pkl"
-    zoo = model.parent / model.stem / NORMALIZE_FILE
-    return zoo if zoo.exists() else model.parent / NORMALIZE_FILE
-
-
-def run_metadata(model) -> dict:
-    """The ``policy.json`` of a model: beside it, or in its run's folder (for a checkpoint)."""
-    model = model_path(model)
-    for folder in (model.parent, model.parent.parent):
-        if (folder / META_FILE).exists():
-            return json.loads((folder / META_FILE).read_text())
-    return {}
 
 
 def trained_with_normalisation(model, meta: dict) -> bool:
@@ -155,8 +123,6 @@ def load_policy(path, device: str = "cpu") -> Agent:
     policy = SB3Policy(model, meta=meta) if vn is None else \
         SB3Policy(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon, meta)
     if meta.get("residual"):                 # a correction to the baseline (agents.rl.residual)
-        from agents.rl.residual import ResidualPolicy
-
         design = next(iter(meta.get("designs") or {"deep_green": 1}))
         return ResidualPolicy(policy, float(meta["residual"]["scale"]), design, meta.get("env_kwargs") or None)
     return policy

@@ -1,0 +1,62 @@
+"""A training run on disk, without torch or Stable-Baselines3: the algorithms ``kite-env train``
+knows, the files a run writes (``model.zip`` with ``vecnormalize.pkl`` beside it, ``policy.json``,
+``evaluations.csv``) and where a model's statistics and metadata are (:doc:`/rl`)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+# the algorithms ``kite-env train --algo`` knows: SB3's, then sb3-contrib's (ARS through its batched
+# evaluation on the native vector env, agents.rl.ars)
+ALGORITHMS = ("ppo", "sac", "td3", "tqc", "recurrentppo", "ars")
+MODEL_FILE = "model.zip"
+NORMALIZE_FILE = "vecnormalize.pkl"
+META_FILE = "policy.json"
+BEST_DIR = "best"
+CHECKPOINT_DIR = "checkpoints"
+EVALUATIONS_FILE = "evaluations.csv"      # one row per evaluation on the eval suite:
+EVALUATION_COLUMNS = ("timesteps", "wall_clock_s", "cpu_time_s", "mean_return", "mean_power_kw", "terminations")
+_CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps")
+
+
+def model_path(path) -> Path:
+    """A model file, or the ``model.zip`` of a folder."""
+    path = Path(path)
+    return path / MODEL_FILE if path.is_dir() else path
+
+
+def statistics_path(model) -> Path:
+    """Where the VecNormalize statistics saved at the same moment as a model are: ``vecnormalize.pkl``
+    beside ``model.zip`` (a run's final model, ``best/``); ``rl_model_vecnormalize_N_steps.pkl``
+    beside SB3's checkpoint ``rl_model_N_steps.zip``; RL Zoo's ``ENV_ID/vecnormalize.pkl`` beside its
+    final model ``ENV_ID.zip`` (RL Zoo keeps no statistics of the moment of its ``best_model.zip`` or
+    of its checkpoints)."""
+    model = model_path(model)
+    m = _CHECKPOINT.fullmatch(model.stem)
+    if m:
+        return model.parent / f"{m['prefix']}_vecnormalize_{m['steps']}_steps.pkl"
+    zoo = model.parent / model.stem / NORMALIZE_FILE
+    return zoo if zoo.exists() else model.parent / NORMALIZE_FILE
+
+
+def run_metadata(model) -> dict:
+    """The ``policy.json`` of a model: beside it, or in its run's folder (for a checkpoint)."""
+    model = model_path(model)
+    for folder in (model.parent, model.parent.parent):
+        if (folder / META_FILE).exists():
+            return json.loads((folder / META_FILE).read_text())
+    return {}
+
+
+def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:
+    """The columns of a run's ``evaluations.csv`` (:data:`EVALUATION_COLUMNS`), or None."""
+    if not path.exists():
+        return None
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else None
