@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from agents.controllers.baseline import FigureEightController, default_config
+from agents.controllers.baseline import FigureEightController
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import check_number, configs_dir
 from kite_env.envs.batch import default_config as env_default_config
@@ -181,7 +181,7 @@ def main(argv=None) -> int:
         print("no configuration of the grid flies every tuning scenario", file=sys.stderr)
         return 1
     minutes = (time.perf_counter() - t0) / 60.0
-    defaults = default_config()
+    defaults = FigureEightController.default_config()
     tuning = (f"scripts/tune_baseline.py {args.design}{' --quick' if args.quick else ''}: turn-rate law from 18 "
               f"constant-rudder circles (R^2 {r2:.3f}); speed ratio above rated {ratio:.2f}; grid of {len(combos)} "
               f"over {', '.join(keys)} on {len(TUNING_SCENARIOS)} tuning scenarios (no termination, >= 3 cycles, "

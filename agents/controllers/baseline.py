@@ -64,42 +64,10 @@ FLY_RIGHT, TURN_RIGHT, FLY_LEFT, TURN_LEFT = 0, 1, 2, 3
  M_INT_DEPOWER, M_DEPOWER, M_RISE, M_T_MEAN) = range(17)
 
 
-def default_config() -> dict:
-    """Gains and geometry of the baseline; per-design values live in ``configs/baseline/``."""
-    return {
-        "mode": "figure_eight",          # or "constant" (e.g. the flying square)
-        "guidance": "lookahead",         # along the reference lemniscate of Booth, or "attractor"
-        "lookahead_deg": 10.0,           # lookahead: arc from the closest point to the aim point
-        "window": 0.8,                   # lookahead: rad of path parameter searched around the last point
-        "constant_command": 0.5,         # fraction of the maximum rudder, mode "constant"
-        "turn_azimuth_deg": 22.0,        # start a turn beyond this azimuth
-        "attractor_azimuth_deg": 40.0,   # the legs aim at +-this azimuth ...
-        "floor_clearance_deg": 3.0,      # ... at this much above the band's floor
-        "turn_radius_deg": 16.0,         # commanded turn radius on the sphere
-        "turn_exit_deg": 20.0,           # leave a turn when the course is this close to the next leg's
-        "kp": 1.5,                       # 1/s per rad of course error
-        "ki": 0.1,                       # 1/s^2
-        "kd": 0.05,                      # 1 per rad/s
-        "authority": 0.95,               # fraction of the rudder's turn rate used
-        "c1": 0.11,                      # rad/m: chi_dot = -c1 v_a (delta - c0), identified per design
-        "c0": 0.0,                       # rad
-        "min_speed_m_s": 1.0,            # floor of v_a in the inversion
-        "depower_speed_factor": 1.25,    # mean apparent speed held at most this x the turbine's rated speed
-                                         # (0: no depowering)
-        "depower_speed_ratio": 9.0,      # the kite's mean apparent speed / flow speed on the reference eight
-                                         # above rated (the feedforward's; identified per design)
-        "depower_tension_fraction": 0.4, # mean tension held at most this fraction of the breaking load
-        "depower_time_s": 20.0,          # s, averaging time of the apparent speed and the integral's time constant
-        "depower_rise": 0.5,             # fraction of the room above the eight that it may rise by
-        "depower_azimuth_deg": 30.0,     # deg, largest sideways shift of the eight (after the rise)
-        "control_period_s": 0.1,
-        "tuning": "",                    # how the values were found (scripts/tune_baseline.py)
-    }
-
-
 def baseline_config(design_name: str, overrides: dict | None = None) -> dict:
-    """The default config, the design's ``configs/baseline/<design>.toml`` over it, then overrides."""
-    cfg = default_config()
+    """The baseline's defaults (:meth:`FigureEightController.default_config`), the design's
+    ``configs/baseline/<design>.toml`` over them, then overrides."""
+    cfg = FigureEightController.default_config()
     path = Path(configs_dir()) / "baseline" / f"{design_name}.toml"
     if path.exists():
         cfg = merge_config(cfg, load_toml(path), f"configs/baseline/{design_name}.toml")
@@ -115,6 +83,40 @@ class FigureEightController(Agent):
     """
 
     memory_size = 17
+
+    @classmethod
+    def default_config(cls) -> dict:
+        """The baseline's gains and geometry (SI units, angles in degrees), one declarative place;
+        per-design values live in ``configs/baseline/`` (:func:`baseline_config`)."""
+        return {
+            "mode": "figure_eight",          # or "constant" (e.g. the flying square)
+            "guidance": "lookahead",         # along the reference lemniscate of Booth, or "attractor"
+            "lookahead_deg": 10.0,           # lookahead: arc from the closest point to the aim point
+            "window": 0.8,                   # lookahead: rad of path parameter searched around the last point
+            "constant_command": 0.5,         # fraction of the maximum rudder, mode "constant"
+            "turn_azimuth_deg": 22.0,        # start a turn beyond this azimuth
+            "attractor_azimuth_deg": 40.0,   # the legs aim at +-this azimuth ...
+            "floor_clearance_deg": 3.0,      # ... at this much above the band's floor
+            "turn_radius_deg": 16.0,         # commanded turn radius on the sphere
+            "turn_exit_deg": 20.0,           # leave a turn when the course is this close to the next leg's
+            "kp": 1.5,                       # 1/s per rad of course error
+            "ki": 0.1,                       # 1/s^2
+            "kd": 0.05,                      # 1 per rad/s
+            "authority": 0.95,               # fraction of the rudder's turn rate used
+            "c1": 0.11,                      # rad/m: chi_dot = -c1 v_a (delta - c0), identified per design
+            "c0": 0.0,                       # rad
+            "min_speed_m_s": 1.0,            # floor of v_a in the inversion
+            "depower_speed_factor": 1.25,    # mean apparent speed held at most this x the turbine's rated speed
+                                             # (0: no depowering)
+            "depower_speed_ratio": 9.0,      # the kite's mean apparent speed / flow speed on the reference eight
+                                             # above rated (the feedforward's; identified per design)
+            "depower_tension_fraction": 0.4, # mean tension held at most this fraction of the breaking load
+            "depower_time_s": 20.0,          # s, averaging time of the apparent speed and the integral's time constant
+            "depower_rise": 0.5,             # fraction of the room above the eight that it may rise by
+            "depower_azimuth_deg": 30.0,     # deg, largest sideways shift of the eight (after the rise)
+            "control_period_s": 0.1,
+            "tuning": "",                    # how the values were found (scripts/tune_baseline.py)
+        }
 
     def __init__(self, design: KiteDesign | str = "deep_green", config: dict | None = None,
                  env_config: dict | None = None):

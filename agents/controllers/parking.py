@@ -39,23 +39,24 @@ from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.frames import rotation_t, sphere_rates_t
 
 
-def default_config() -> dict:
-    return {
-        "net_weight_fraction": 0.05,     # weight in water when parked, as a fraction of the kite's weight
-        "level_course_deg": 90.0,        # the course flown (from "up"), to the side the kite heads
-        "kp": 0.5,                       # 1/s, desired turn rate per rad of course error
-        "authority": 0.95,               # fraction of the rudder used
-        "slow_speed_ratio": 2.0,         # apparent speed over flow speed below which (or on the seabed) the rudder
-                                         # is centred
-    }
-
-
 class SeabedParking:
     """Ballast down and rest on the seabed; see the module docstring."""
 
+    @classmethod
+    def default_config(cls) -> dict:
+        """The parking's declarative defaults (SI units, angles in degrees)."""
+        return {
+            "net_weight_fraction": 0.05,     # weight in water when parked, as a fraction of the kite's weight
+            "level_course_deg": 90.0,        # the course flown (from "up"), to the side the kite heads
+            "kp": 0.5,                       # 1/s, desired turn rate per rad of course error
+            "authority": 0.95,               # fraction of the rudder used
+            "slow_speed_ratio": 2.0,         # apparent speed over flow speed below which (or on the seabed) the rudder
+                                             # is centred
+        }
+
     def __init__(self, design: KiteDesign | str = "deep_green", config: dict | None = None):
         self.design = load_design(design) if not isinstance(design, KiteDesign) else design
-        self.config = merge_config(default_config(), config, "parking")
+        self.config = merge_config(self.default_config(), config, "parking")
         c = self.config
         self.net_weight_fraction = check_number("parking.net_weight_fraction", c["net_weight_fraction"], 0.0, 1.0,
                                                 lo_open=True)

@@ -62,7 +62,7 @@ MODE_PARK, MODE_FLY = 0, 1
 LAUNCH_MARGIN_M_S = 0.1        # default launch speed above the park speed
 
 
-def default_config() -> dict[str, Any]:
+def default_tidal_cycle_config() -> dict[str, Any]:
     """The declarative defaults of a tidal cycle (SI units, angles in degrees)."""
     return {
         "tide": {                          # TidalFlow keywords of the tide
@@ -243,7 +243,7 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
     curve on the design) gives the default park speed and the predicted energy. ``progress(t_s,
     total_s)`` as the cycle advances."""
     d = load_design(design) if not isinstance(design, KiteDesign) else design
-    cfg = merge_config(default_config(), config, "tidal cycle")
+    cfg = merge_config(default_tidal_cycle_config(), config, "tidal cycle")
     tide = dict(cfg["tide"])
     water_default, launch_default = default_conditions(d)
     tide["water_depth_m"] = water_default if tide["water_depth_m"] is None else tide["water_depth_m"]
