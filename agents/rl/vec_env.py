@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from kite_env._config import merge_free
 from kite_env.design.kite_design import load_design, scaled_overrides
 from kite_env.envs.vector_env import TidalKiteVectorEnv
-from kite_env.evaluation.benchmark import scenario_env_kwargs, scenario_options
+from kite_env.evaluation.scenarios import scenario_env_kwargs, scenario_options
 
 
 def draw_factors(rng: np.random.Generator, ranges: dict[str, list]) -> dict[str, float]:

@@ -26,8 +26,6 @@ flaw of the model, not of the flying), ``return``, ``terminated``, ``truncated``
 
 from __future__ import annotations
 
-import copy
-import inspect
 import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -35,127 +33,37 @@ from typing import Any
 
 import numpy as np
 
-from kite_env._config import load_toml, merge_free, resolve_config
-from kite_env.design.kite_design import load_design, scaled_overrides
-from kite_env.design.trim import glide_figures, loyd_power_w
-from kite_env.envs.batch import FLOW_RANGES, has_turbine
-from kite_env.envs.figure_eight import FigureEight
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.evaluation.executor import get_executor
-from kite_env.flow.tidal_flow import TidalFlow, mean_flow_t
+from kite_env.evaluation.metrics import (
+    AGGREGATE,
+    SWING_RAD,
+    aggregate,
+    count_cycles,
+    episode_metrics,
+    path_error_deg,
+    trajectory_record,
+)
+from kite_env.evaluation.scenarios import (
+    SCENARIO_KEYS,
+    check_scenario,
+    load_suite,
+    scenario_env_kwargs,
+    scenario_flow,
+    scenario_options,
+)
 from kite_env.plant.simulation import Trajectory
 
-SCENARIO_KEYS = {"name", "design", "flow", "depth", "duration_s", "seed", "env", "design_scale"}
-SWING_RAD = math.radians(150.0)     # a turn of the course must exceed this to count as a lobe
+# the harness's names, importable from here (scenarios and metrics live in their own modules)
+__all__ = ["run_episode", "run_suite", "agent_for_design", "agent_hold_steps", "load_suite", "check_scenario",
+           "scenario_flow", "scenario_env_kwargs", "scenario_options", "SCENARIO_KEYS", "episode_metrics",
+           "trajectory_record", "aggregate", "AGGREGATE", "count_cycles", "path_error_deg", "SWING_RAD"]
 
 
-def count_cycles(course_rad: np.ndarray, swing_rad: float = SWING_RAD) -> int:
-    """Complete figure-eight cycles in a course history.
-
-    A figure eight turns one way round one lobe and the other way round the other, so its
-    unwrapped course swings back and forth (by about 270 deg per lobe for a lemniscate). A swing
-    ends where the course reverses and then moves back by at least ``swing_rad``; two swings make
-    a cycle, and the last swing counts once it has gone ``swing_rad`` past its start. A circle
-    (always the same way round) makes no cycle.
-    """
-    u = np.unwrap(np.asarray(course_rad, dtype=float))
-    if u.size < 2:
-        return 0
-    reversals = 0
-    trend = 0
-    hi = lo = ext = u[0]
-    for v in u[1:]:
-        if trend == 0:
-            hi, lo = max(hi, v), min(lo, v)
-            if v - lo > swing_rad:
-                trend, ext = 1, v
-            elif hi - v > swing_rad:
-                trend, ext = -1, v
-        elif trend == 1:
-            if v > ext:
-                ext = v
-            elif ext - v > swing_rad:
-                reversals, trend, ext = reversals + 1, -1, v
-        else:
-            if v < ext:
-                ext = v
-            elif v - ext > swing_rad:
-                reversals, trend, ext = reversals + 1, 1, v
-    return (reversals + 1) // 2 if trend != 0 else 0
-
-
-def path_error_deg(azimuth: np.ndarray, elevation: np.ndarray, path: FigureEight, samples: int = 3600) -> np.ndarray:
-    """Great-circle distance (deg) from each sample to the nearest of ``samples`` points of the path
-    (resolution: half their spacing, under 0.03 deg for a 60 x 24 deg figure eight)."""
-    p = path.points(samples)
-    sp, cp = np.sin(p[:, 1]), np.cos(p[:, 1])
-    az, el = np.asarray(azimuth, dtype=float), np.asarray(elevation, dtype=float)
-    out = np.empty(az.shape)
-    for i in range(0, az.size, 256):
-        lam, phi = az[i:i + 256, None], el[i:i + 256, None]
-        c = np.sin(phi) * sp + np.cos(phi) * cp * np.cos(lam - p[None, :, 0])
-        out[i:i + 256] = np.arccos(np.clip(c, -1.0, 1.0)).min(axis=1)
-    return np.degrees(out)
-
-
-def load_suite(name_or_path: str | Path) -> list[dict]:
-    """The scenarios of a suite file (``[defaults]`` merged into each ``[[scenarios]]``)."""
-    path = resolve_config(name_or_path, "benchmark")
-    cfg = load_toml(path)
-    defaults = cfg.get("defaults", {})
-    out = []
-    for i, sc in enumerate(cfg.get("scenarios", [])):
-        merged = {**copy.deepcopy(defaults), **sc}
-        if isinstance(defaults.get("flow"), dict) and isinstance(sc.get("flow"), dict):
-            merged["flow"] = {**defaults["flow"], **sc["flow"]}
-        merged.setdefault("name", f"{path.stem}-{i:02d}")
-        out.append(check_scenario(merged))
-    if not out:
-        raise ValueError(f"{path}: no [[scenarios]]")
-    return out
-
-
-def check_scenario(sc: dict) -> dict:
-    unknown = set(sc) - SCENARIO_KEYS
-    if unknown:
-        raise ValueError(f"scenario {sc.get('name', '?')}: unknown keys {sorted(unknown)}; "
-                         f"allowed {sorted(SCENARIO_KEYS)}")
-    for key in ("design", "flow", "depth"):
-        if key not in sc:
-            raise ValueError(f"scenario {sc.get('name', '?')}: missing {key!r}")
-    return sc
-
-
-def scenario_flow(sc: dict) -> dict[str, Any]:
-    """The reset's ``options["flow"]`` of a scenario: its flow, completed with TidalFlow's defaults
-    for every quantity the env would otherwise draw (not the turbulence seed)."""
-    defaults = inspect.signature(TidalFlow).parameters
-    given = dict(sc["flow"])
-    drawn = {flow_key for key, (flow_key, _, _) in FLOW_RANGES.items() if key not in given}
-    return {**{k: defaults[k].default for k in drawn if k not in given}, **given}
-
-
-def scenario_env_kwargs(sc: dict) -> dict[str, Any]:
-    """The env keywords of a scenario: its ``env`` table, the task ``track`` for a design without a
-    turbine (the power reward needs one), its duration as the episode length, and its
-    ``design_scale`` (factors on the design's fields, :func:`kite_env.design.kite_design.scaled_overrides`)
-    merged into the ``design_overrides``. The design given is the nominal one; the agent is made
-    for it (by its name), so a scaled kite is a model mismatch to the agent."""
-    design = load_design(sc["design"])
-    env = copy.deepcopy(sc.get("env", {}))
-    if sc.get("design_scale"):
-        env["design_overrides"] = merge_free(env.get("design_overrides", {}),
-                                              scaled_overrides(design, sc["design_scale"]))
-    return {"design": design, "task": "power" if has_turbine(design) else "track",
-            "episode_length_s": float(sc.get("duration_s", 300.0)), **env}
-
-
-def scenario_options(sc: dict) -> dict[str, Any]:
-    """The reset options of a scenario."""
-    return {"flow": scenario_flow(sc), "start_depth_m": float(sc["depth"])}
-
-
-def _agent_for(agent, design: str):
+def agent_for_design(agent, design: str):
+    """The agent that flies a kite of ``design`` (a name): ``agent.for_design(design)`` for an agent
+    built on each design's baseline, the agent itself if it has ``predict``, else ``agent(design)``
+    (a callable ``design name -> agent``)."""
     if hasattr(agent, "for_design"):          # an agent built on a design's baseline (agents.rl.residual)
         return agent.for_design(design)
     return agent if hasattr(agent, "predict") else agent(design)
@@ -179,7 +87,7 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     action (:func:`agent_hold_steps`)."""
     sc = check_scenario(dict(scenario))
     kwargs = scenario_env_kwargs(sc)
-    ctl = _agent_for(agent, kwargs["design"].name)
+    ctl = agent_for_design(agent, kwargs["design"].name)
     if getattr(ctl, "observation", None):
         kwargs["observation"] = ctl.observation
     env = TidalKiteEnv(**kwargs)
@@ -240,57 +148,6 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     return out
 
 
-def trajectory_record(traj: Trajectory, flow: TidalFlow) -> dict[str, np.ndarray]:
-    """The record :func:`episode_metrics` takes, of a plant :class:`Trajectory` in ``flow`` (the
-    mean flow speed at the kite from the flow itself; no rewards)."""
-    sphere = traj.sphere
-    loads = traj.loads
-    row, _, sv, st, sh = flow.arrays()
-    speed = np.array([mean_flow_t(float(t), float(z), row, sv, st, sh)[6] for t, z in zip(traj.t, traj.x[:, 5],
-                                                                                          strict=True)])
-    return {"t_s": traj.t, "azimuth": sphere["azimuth"], "elevation": sphere["elevation"], "course": sphere["course"],
-            "power_w": loads["power_w"], "tension_n": loads["tension_n"], "rudder_rad": traj.rudder,
-            "depth_m": loads["depth_m"], "flow_speed_m_s": speed, "reward": np.zeros(len(traj.t)),
-            "envelope": loads["hydro_envelope_exceeded"].astype(float)}
-
-
-def episode_metrics(rec: dict[str, np.ndarray], design, path: FigureEight, dt: float, water_depth_m: float,
-                    terminated: bool, truncated: bool, reason: str) -> dict[str, Any]:
-    """The metrics of a recorded episode (see the module docstring): ``rec`` holds per-sample
-    ``t_s``, ``azimuth``, ``elevation``, ``course`` (rad), ``power_w``, ``tension_n``, ``rudder_rad``,
-    ``depth_m``, ``flow_speed_m_s``, ``reward`` and ``envelope`` (1 where the response surface was
-    clamped); sample 0 is the reset."""
-    steps = len(rec["t_s"]) - 1
-    flown = slice(1, None)
-    power = rec["power_w"][flown]
-    mean_power = float(np.mean(power)) if steps else 0.0
-    v_cube = float(np.mean(rec["flow_speed_m_s"][flown] ** 3)) ** (1.0 / 3.0) if steps else 0.0
-    loyd = float(loyd_power_w(design, v_cube, glide_figures(design)))
-    errors = path_error_deg(rec["azimuth"][flown], rec["elevation"][flown], path)
-    return {
-        "design": design.name,
-        "flow_speed_m_s": v_cube,
-        "duration_s": float(rec["t_s"][-1]),
-        "mean_power_w": mean_power,
-        "energy_kwh": float(np.sum(power) * dt / 3.6e6),
-        "loyd_power_w": loyd,
-        "loyd_efficiency": mean_power / loyd if loyd > 0 else 0.0,
-        "cycles": count_cycles(rec["course"]),
-        "path_error_rms_deg": float(np.sqrt(np.mean(errors**2))) if steps else 0.0,
-        "peak_tension_n": float(rec["tension_n"].max()),
-        "breaking_load_n": design.tether.breaking_load_n,
-        "rudder_travel_rad": float(np.sum(np.abs(np.diff(rec["rudder_rad"])))),
-        "min_depth_m": float(rec["depth_m"].min()),
-        "max_depth_m": float(rec["depth_m"].max()),
-        "water_depth_m": float(water_depth_m),
-        "envelope_exceeded_fraction": float(np.mean(rec["envelope"][flown])) if steps else 0.0,
-        "return": float(np.sum(rec["reward"])),
-        "terminated": bool(terminated),
-        "truncated": bool(truncated),
-        "termination_reason": reason,
-    }
-
-
 def run_suite(agent, suite: str | Path | Iterable[dict], progress: Callable | None = None,
               keep_trajectories: bool = False, executor=None) -> list[dict]:
     """:func:`run_episode` over a suite (a name in ``configs/benchmark/``, a path, or scenarios).
@@ -307,23 +164,3 @@ def run_suite(agent, suite: str | Path | Iterable[dict], progress: Callable | No
 def _suite_episode(agent, item: tuple[dict, bool]) -> dict[str, Any]:
     scenario, keep_trajectory = item
     return run_episode(agent, scenario, keep_trajectory=keep_trajectory)
-
-
-AGGREGATE = ("mean_power_w", "loyd_efficiency", "cycles", "path_error_rms_deg", "peak_tension_n",
-             "rudder_travel_rad", "envelope_exceeded_fraction")
-
-
-def aggregate(results: list[dict]) -> dict[str, Any]:
-    """Means over the scenarios, the termination rate and the reasons."""
-    out: dict[str, Any] = {k: float(np.mean([r[k] for r in results])) for k in AGGREGATE}
-    out["peak_tension_max_n"] = float(max(r["peak_tension_n"] for r in results))
-    out["min_cycles"] = int(min(r["cycles"] for r in results))
-    out["termination_rate"] = float(np.mean([r["terminated"] for r in results]))
-    reasons: dict[str, int] = {}
-    for r in results:
-        if r["terminated"]:
-            reasons[r["termination_reason"]] = reasons.get(r["termination_reason"], 0) + 1
-    out["termination_reasons"] = reasons
-    out["scenarios"] = len(results)
-    return out
-

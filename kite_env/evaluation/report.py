@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kite_env.evaluation.benchmark import aggregate
+from kite_env.evaluation.metrics import aggregate
 
 COLUMNS = [("scenario", "scenario", "{}"), ("design", "design", "{}"), ("flow m/s", "flow_speed_m_s", "{:.2f}"),
            ("mean power kW", "mean_power_w", "{:.0f}", 1e-3), ("Loyd eff.", "loyd_efficiency", "{:.3f}"),

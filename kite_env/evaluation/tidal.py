@@ -51,7 +51,7 @@ from kite_env._config import check_number, merge_config
 from kite_env.design.contact_points import clearance_m
 from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
-from kite_env.evaluation.benchmark import _agent_for
+from kite_env.evaluation.benchmark import agent_for_design
 from kite_env.evaluation.energy import PowerCurve, default_conditions
 from kite_env.flow.site import resolve_site
 from kite_env.flow.tidal_flow import TidalFlow, mean_flow_t
@@ -290,7 +290,7 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
                      np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1),
                      np.zeros(n + 1) if curve is None else curve.power_w(speed), [])
     parked_design = parking.parked_design()
-    ctl = _agent_for(agent, d.name)
+    ctl = agent_for_design(agent, d.name)
     deepest = 0.0
     k, segment = 0, 0
     x_last = None
