@@ -235,6 +235,105 @@ def tide_speed(flow: TidalFlow, t_s: np.ndarray) -> np.ndarray:
     return out
 
 
+def _reference_flow(cfg: dict, tide: dict, cycles: float, curve: PowerCurve | None):
+    """The flow the supervisor reads the tide's speed from, and the site, its record's time at the
+    start and the height it is read at (None, None, None for the tide). A site's water depth
+    replaces the tide's (in ``tide``)."""
+    site = resolve_site(cfg["site"])
+    if site is None:
+        return TidalFlow.from_config(dict(tide, turbulence_intensity=0.0)), None, None, None   # validates the tide
+    first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
+    site_start = first if cfg["site_start_s"] is None else \
+        check_number("site_start_s", cfg["site_start_s"], first, last)
+    end_s = site_start + cycles * tide["period_s"]
+    if end_s > last + 1e-6:
+        raise ValueError(f"cycles: {cycles:g} periods of {tide['period_s']:g} s from {site_start:g} s run past "
+                         f"the end of site {site.name!r}'s record; allowed range (0, "
+                         f"{(last - site_start) / tide['period_s']:.4g}]")
+    tide["water_depth_m"] = site.water_depth_m
+    operating = curve.operating_height_m if curve is not None else None
+    ref_h = cfg["reference_height_m"]
+    ref_h = (operating if operating is not None else 0.5 * site.water_depth_m) if ref_h is None else \
+        check_number("reference_height_m", ref_h, 0.5, site.water_depth_m)
+    reference = TidalFlow(site=site.table, site_start_s=site_start, water_depth_m=site.water_depth_m,
+                          direction_deg=tide["direction_deg"], shear_reference_height_m=ref_h)
+    return reference, site, site_start, ref_h
+
+
+def _switch_speeds(cfg: dict, curve: PowerCurve | None) -> tuple[float, float]:
+    """The supervisor's park and launch speeds (m/s)."""
+    if cfg["park_speed_m_s"] is None:
+        if curve is None or curve.cut_in_m_s is None:
+            raise ValueError("park_speed_m_s: give it, or a power curve with a cut-in speed (1.1 x cut-in)")
+        park_speed = 1.1 * curve.cut_in_m_s
+    else:
+        park_speed = check_number("park_speed_m_s", cfg["park_speed_m_s"], 0.0, 5.0, lo_open=True)
+    launch_speed = park_speed + LAUNCH_MARGIN_M_S if cfg["launch_speed_m_s"] is None else cfg["launch_speed_m_s"]
+    launch_speed = check_number("launch_speed_m_s", launch_speed, park_speed, 5.0)
+    return park_speed, launch_speed
+
+
+def _fly_segment(rec: TidalCycle, ctl, design: KiteDesign, env_cfg: dict, k: int, end: int, dt: float, seed: int,
+                 flow_kwargs: dict, launch_depth: float, report: Callable) -> tuple[int, np.ndarray, float]:
+    """A flight from sample ``k`` to ``end`` (an episode of TidalKite-v0, unless the env ends it
+    first) into ``rec``; the sample it ended at, the kite's last state and rudder."""
+    t, speed = rec.t_s, np.abs(rec.tide_m_s)
+    rec.events.append({"t": float(t[k]), "kind": "launch", "tide_m_s": float(rec.tide_m_s[k]),
+                       "message": f"launched at {speed[k]:.2f} m/s, {launch_depth:.0f} m deep"})
+    env = TidalKiteEnv(design=design, episode_length_s=(end - k) * dt, **env_cfg)
+    obs, info = env.reset(seed=seed, options={"flow": flow_kwargs, "depth": launch_depth})
+    state, j = None, k
+    terminated = False
+    while True:
+        rec.mode[j] = MODE_FLY
+        rec.power_w[j], rec.tension_n[j] = info["power_w"], info["tension_n"]
+        rec.height_m[j], rec.flow_at_kite_m_s[j] = info["height_m"], info["flow_speed_m_s"]
+        report(j)
+        if j == end or terminated:
+            break
+        action, state = ctl.predict(obs, state, episode_start=np.array([j == k]), deterministic=True)
+        obs, _, terminated, _, info = env.step(action)      # truncated exactly at the park time
+        j += 1
+    if terminated:
+        rec.events.append({"t": float(t[j]), "kind": "accident", "segment": "flight",
+                           "message": f"the flight ended: {info['termination_reason']}"})
+    x_last = env.batch.kites[0, :13].copy()
+    rudder_last = float(info["rudder_rad"])
+    env.close()
+    return j, x_last, rudder_last
+
+
+def _park_segment(rec: TidalCycle, parking, design: KiteDesign, parked_design: KiteDesign, k: int, end: int,
+                  dt: float, plant_flow: dict, x_last, rudder_last: float, launch_depth: float,
+                  report: Callable) -> tuple[np.ndarray, float, float]:
+    """A park from sample ``k`` to ``end``, flown on the plant by the parking controller from the
+    kite's last state (or the launch's, if it never flew) into ``rec``; the kite's last state and
+    rudder, and how deep it sank into the seabed (m)."""
+    t, speed = rec.t_s, np.abs(rec.tide_m_s)
+    rec.events.append({"t": float(t[k]), "kind": "park", "tide_m_s": float(rec.tide_m_s[k]),
+                       "message": f"parked at {speed[k]:.2f} m/s"})
+    flow = TidalFlow.from_config(plant_flow)
+    plant = KitePlant(parked_design, flow)
+    x0 = x_last if x_last is not None else initial_state(design, flow, launch_depth)
+    traj = simulate(plant, x0, parking, (end - k) * dt, dt, rudder0_rad=rudder_last, stop_on=("surface",),
+                    progress=lambda i, total, k0=k: report(k0 + i))
+    m = len(traj.t) - 1
+    sl = slice(k + 1, k + 1 + m)
+    loads = traj.loads
+    rec.power_w[sl], rec.tension_n[sl] = loads["power_w"][1:], loads["tension_n"][1:]
+    rec.height_m[sl], rec.contact_n[sl] = loads["height_m"][1:], loads["contact_normal_n"][1:]
+    rec.flow_at_kite_m_s[sl] = np.linalg.norm(loads["flow_ned"][1:, :2], axis=1)
+    rec.height_m[k + 1 + m:end + 1] = rec.height_m[k + m]
+    sank = -float(np.min(clearance_m(parked_design.contact, traj.x)))
+    for e in traj.events:
+        if e["kind"] in ("surface", "tether_over_breaking_load", "non_finite"):
+            rec.events.append({"t": float(t[k] + e["t"]), "kind": "accident", "segment": "park",
+                               "message": f"the park ended: {e['message']}"})
+        elif e["kind"] == "seabed_contact":
+            rec.events.append({"t": float(t[k] + e["t"]), "kind": "touchdown", "message": e["message"]})
+    return traj.x[-1].copy(), float(traj.rudder[-1]), sank
+
+
 def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", config: dict | None = None,
                     curve: PowerCurve | None = None, progress: Callable | None = None,
                     agent_name: str = "") -> TidalCycle:
@@ -250,36 +349,11 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
     check_number("tide.period_s", tide["period_s"], 1.0, 1e7)
     check_number("tide.s2_period_s", tide["s2_period_s"], 1.0, 1e7)
     cycles = check_number("cycles", cfg["cycles"], 0.0, 1000.0, lo_open=True)
-    site = resolve_site(cfg["site"])
-    if site is None:
-        reference = TidalFlow.from_config(dict(tide, turbulence_intensity=0.0))      # validates the tide
-    else:
-        first, last = float(site.table.time_s[0]), float(site.table.time_s[-1])
-        site_start = first if cfg["site_start_s"] is None else \
-            check_number("site_start_s", cfg["site_start_s"], first, last)
-        end_s = site_start + cycles * tide["period_s"]
-        if end_s > last + 1e-6:
-            raise ValueError(f"cycles: {cycles:g} periods of {tide['period_s']:g} s from {site_start:g} s run past "
-                             f"the end of site {site.name!r}'s record; allowed range (0, "
-                             f"{(last - site_start) / tide['period_s']:.4g}]")
-        tide["water_depth_m"] = site.water_depth_m
-        operating = curve.operating_height_m if curve is not None else None
-        ref_h = cfg["reference_height_m"]
-        ref_h = (operating if operating is not None else 0.5 * site.water_depth_m) if ref_h is None else \
-            check_number("reference_height_m", ref_h, 0.5, site.water_depth_m)
-        reference = TidalFlow(site=site.table, site_start_s=site_start, water_depth_m=site.water_depth_m,
-                              direction_deg=tide["direction_deg"], shear_reference_height_m=ref_h)
+    reference, site, site_start, ref_h = _reference_flow(cfg, tide, cycles, curve)
     launch_depth = launch_default if cfg["launch_depth_m"] is None else cfg["launch_depth_m"]
     launch_depth = check_number("launch_depth_m", launch_depth, 0.0, tide["water_depth_m"], lo_open=True,
                                 hi_open=True)
-    if cfg["park_speed_m_s"] is None:
-        if curve is None or curve.cut_in_m_s is None:
-            raise ValueError("park_speed_m_s: give it, or a power curve with a cut-in speed (1.1 x cut-in)")
-        park_speed = 1.1 * curve.cut_in_m_s
-    else:
-        park_speed = check_number("park_speed_m_s", cfg["park_speed_m_s"], 0.0, 5.0, lo_open=True)
-    launch_speed = park_speed + LAUNCH_MARGIN_M_S if cfg["launch_speed_m_s"] is None else cfg["launch_speed_m_s"]
-    launch_speed = check_number("launch_speed_m_s", launch_speed, park_speed, 5.0)
+    park_speed, launch_speed = _switch_speeds(cfg, curve)
     env_cfg = dict(cfg["env"])
     dt = float(env_cfg.get("control_period_s", 0.1))
     n = int(round(cycles * tide["period_s"] / dt))
@@ -316,53 +390,13 @@ def run_tidal_cycle(agent, parking, design: str | KiteDesign = "deep_green", con
                           "water_depth_m": site.water_depth_m, "direction_deg": tide["direction_deg"], **turbulence}
         if fly:
             end = next_index(k + 1, lambda s: s < park_speed)
-            rec.events.append({"t": float(t[k]), "kind": "launch", "tide_m_s": float(tide_now[k]),
-                               "message": f"launched at {speed[k]:.2f} m/s, {launch_depth:.0f} m deep"})
-            env = TidalKiteEnv(design=d, episode_length_s=(end - k) * dt, **env_cfg)
-            obs, info = env.reset(seed=seed, options={"flow": flow_kwargs, "depth": launch_depth})
-            state, j = None, k
-            terminated = False
-            while True:
-                rec.mode[j] = MODE_FLY
-                rec.power_w[j], rec.tension_n[j] = info["power_w"], info["tension_n"]
-                rec.height_m[j], rec.flow_at_kite_m_s[j] = info["height_m"], info["flow_speed_m_s"]
-                report(j)
-                if j == end or terminated:
-                    break
-                action, state = ctl.predict(obs, state, episode_start=np.array([j == k]), deterministic=True)
-                obs, _, terminated, _, info = env.step(action)      # truncated exactly at the park time
-                j += 1
-            if terminated:
-                rec.events.append({"t": float(t[j]), "kind": "accident", "segment": "flight",
-                                   "message": f"the flight ended: {info['termination_reason']}"})
-            x_last = env.batch.kites[0, :13].copy()
-            rudder_last = float(info["rudder_rad"])
-            env.close()
-            k = j
+            k, x_last, rudder_last = _fly_segment(rec, ctl, d, env_cfg, k, end, dt, seed, flow_kwargs,
+                                                  launch_depth, report)
         else:
             end = next_index(k + 1, lambda s: s >= launch_speed)
-            rec.events.append({"t": float(t[k]), "kind": "park", "tide_m_s": float(tide_now[k]),
-                               "message": f"parked at {speed[k]:.2f} m/s"})
-            flow = TidalFlow.from_config(plant_flow)
-            plant = KitePlant(parked_design, flow)
-            x0 = x_last if x_last is not None else initial_state(d, flow, launch_depth)
-            traj = simulate(plant, x0, parking, (end - k) * dt, dt, rudder0_rad=rudder_last, stop_on=("surface",),
-                            progress=lambda i, total, k0=k: report(k0 + i))
-            m = len(traj.t) - 1
-            sl = slice(k + 1, k + 1 + m)
-            loads = traj.loads
-            rec.power_w[sl], rec.tension_n[sl] = loads["power_w"][1:], loads["tension_n"][1:]
-            rec.height_m[sl], rec.contact_n[sl] = loads["height_m"][1:], loads["contact_normal_n"][1:]
-            rec.flow_at_kite_m_s[sl] = np.linalg.norm(loads["flow_ned"][1:, :2], axis=1)
-            rec.height_m[k + 1 + m:end + 1] = rec.height_m[k + m]
-            deepest = max(deepest, -float(np.min(clearance_m(parked_design.contact, traj.x))))
-            for e in traj.events:
-                if e["kind"] in ("surface", "tether_over_breaking_load", "non_finite"):
-                    rec.events.append({"t": float(t[k] + e["t"]), "kind": "accident", "segment": "park",
-                                       "message": f"the park ended: {e['message']}"})
-                elif e["kind"] == "seabed_contact":
-                    rec.events.append({"t": float(t[k] + e["t"]), "kind": "touchdown", "message": e["message"]})
-            x_last, rudder_last = traj.x[-1].copy(), float(traj.rudder[-1])
+            x_last, rudder_last, sank = _park_segment(rec, parking, d, parked_design, k, end, dt, plant_flow, x_last,
+                                                      rudder_last, launch_depth, report)
+            deepest = max(deepest, sank)
             k = end
         fly = not fly
         segment += 1
