@@ -1,4 +1,4 @@
-"""Energy yield of a kite and its controller: the power curve, and the annual energy at a site.
+"""Energy yield of a kite and its controller (:doc:`/energy`): the power curve, and the annual energy at a site.
 
 Power curve, by the method of bins: at each flow speed the agent flies ``len(seeds) x
 len(directions)`` episodes of ``TidalKite-v0`` through the benchmark harness (uniform flow of that
