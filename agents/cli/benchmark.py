@@ -23,7 +23,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from agents import BUILT_IN_AGENTS, make_agent
-from agents.cli.resources import pin_to_cpus, set_threads
+from agents.cli.resources import add_resource_options, use_resources
 from kite_env.evaluation.benchmark import aggregate, load_suite, run_episode
 from kite_env.evaluation.report import aggregate_table, table, write
 
@@ -83,15 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--compare", nargs="+", metavar="AGENT", help="agents side by side")
     ap.add_argument("--suite", default="quick", help="a suite in configs/benchmark/ or a suite file")
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
-    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
+    add_resource_options(ap)
     return ap
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    pin_to_cpus(args.cpu)
-    set_threads(args.threads)
+    use_resources(args)
     if args.compare:
         compare(args.compare, args.suite, args.out or Path("out/benchmark"))
     else:

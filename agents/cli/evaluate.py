@@ -24,7 +24,7 @@ import numpy as np
 
 from agents import make_agent
 from agents.cli.benchmark import compare
-from agents.cli.resources import pin_to_cpus, set_threads
+from agents.cli.resources import add_resource_options, use_resources
 from agents.rl.runs import EVALUATIONS_FILE, model_path, read_evaluations, run_metadata
 from kite_env.evaluation.benchmark import aggregate, run_suite
 
@@ -109,15 +109,13 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("model", type=Path)
     ap.add_argument("--suite", default="quick")
     ap.add_argument("--out", type=Path, default=Path("out/evaluate"))
-    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
-    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
+    add_resource_options(ap)
     return ap
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    pin_to_cpus(args.cpu)
-    set_threads(args.threads)
+    use_resources(args)
     model = model_path(args.model)
     if not model.exists():
         print(f"evaluate: {model} does not exist", file=sys.stderr)

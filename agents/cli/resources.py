@@ -39,3 +39,15 @@ def pin_to_cpus(cpus: str | None) -> None:
     if not wanted or not wanted <= available:
         raise SystemExit(f"--cpu: {sorted(wanted)} is not a subset of this process's cores {sorted(available)}")
     os.sched_setaffinity(0, wanted)
+
+
+def add_resource_options(ap) -> None:
+    """``--threads`` and ``--cpu`` on a command's parser (see :func:`use_resources`)."""
+    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
+
+
+def use_resources(args) -> None:
+    """Pin to ``args.cpu`` first (threads started later inherit it), then ``args.threads`` threads."""
+    pin_to_cpus(args.cpu)
+    set_threads(args.threads)
