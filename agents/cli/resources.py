@@ -1,8 +1,6 @@
-"""The command-line tools: one module per command, each with ``main(argv) -> exit code``.
-
-``kite-env COMMAND ...`` (:mod:`agents.cli`) runs them; ``scripts/COMMAND.py`` are thin callers of
-the same ``main``.
-"""
+"""What a command runs on: the cores it is pinned to (``--cpu``) and its torch and numba threads
+(``--threads``), for the commands of :mod:`agents.cli` (each a module with ``build_parser()`` and
+``main(argv) -> exit code``; ``scripts/COMMAND.py`` are thin callers of the same ``main``)."""
 
 from __future__ import annotations
 
