@@ -1,4 +1,5 @@
-"""``python -m agents.cli COMMAND``: the same as the ``kite-env`` console command."""
+"""``python -m agents.cli COMMAND ...``: the ``kite-env`` console command (rl-table runs its
+trainings and benchmarks this way, with the interpreter it runs on)."""
 
 import sys
 

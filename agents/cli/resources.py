@@ -1,8 +1,6 @@
-"""The command-line tools: one module per command, each with ``main(argv) -> exit code``.
-
-``kite-env COMMAND ...`` (:mod:`agents.cli`) runs them; ``scripts/COMMAND.py`` are thin callers of
-the same ``main``.
-"""
+"""What a command runs on: the cores it is pinned to (``--cpu``) and its torch and numba threads
+(``--threads``), for the commands of :mod:`agents.cli` (each a module with ``build_parser()`` and
+``main(argv) -> exit code``; ``scripts/COMMAND.py`` are thin callers of the same ``main``)."""
 
 from __future__ import annotations
 
@@ -39,3 +37,15 @@ def pin_to_cpus(cpus: str | None) -> None:
     if not wanted or not wanted <= available:
         raise SystemExit(f"--cpu: {sorted(wanted)} is not a subset of this process's cores {sorted(available)}")
     os.sched_setaffinity(0, wanted)
+
+
+def add_resource_options(ap) -> None:
+    """``--threads`` and ``--cpu`` on a command's parser (see :func:`use_resources`)."""
+    ap.add_argument("--threads", type=int, default=1, help="torch and numba threads")
+    ap.add_argument("--cpu", default=None, help="pin to these cores (e.g. 1, or 0,1)")
+
+
+def use_resources(args) -> None:
+    """Pin to ``args.cpu`` first (threads started later inherit it), then ``args.threads`` threads."""
+    pin_to_cpus(args.cpu)
+    set_threads(args.threads)
