@@ -9,7 +9,7 @@ import pytest
 
 from kite_env import KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import configs_dir
-from kite_env.design.contact_points import ContactSpec, geometry_points
+from kite_env.design.contact_points import ContactSpec, geometry_points, mobility
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.frames import euler_to_quaternion, rotation_matrix
 from kite_env.plant import kernel as _core
@@ -18,6 +18,27 @@ from kite_env.plant import kernel as _core
 def lowest_height(points, x):
     """Height above the seabed of the lowest of ``points`` (body frame) at state ``x``."""
     return -(x[5] + float(np.max((rotation_matrix(x[9:13]) @ np.asarray(points).T)[2])))
+
+
+def impact_penetration_bound(design, states):
+    """The deepest a contact point can sink by its own momentum: a point moving into the seabed at
+    ``v_n`` has the normal kinetic energy ``m_n v_n^2 / 2`` (``m_n`` its effective mass along the
+    seabed's normal, from the mobility ``W_i``), which its spring ``k_i`` stores by ``d = v_n
+    sqrt(m_n / k_i)``; the damper and the friction only take energy. The largest such ``d`` over
+    the points in contact at every sample. (Forces other than the contact's go on acting while it
+    sinks: the bound holds where they do not press the point in much harder.)"""
+    spec = design.contact
+    mobilities = [mobility(r, design.mass_matrix) for r in spec.points_m]
+    bound = 0.0
+    for x in states:
+        rot = rotation_matrix(x[9:13])
+        depth = x[5] + (rot @ spec.points_m.T)[2]
+        speed_in = (rot @ (x[0:3][:, None] + np.cross(x[6:9], spec.points_m).T))[2]
+        normal_b = rot[2]                        # NED z (into the seabed) in body axes
+        for i in np.nonzero((depth > 0.0) & (speed_in > 0.0))[0]:
+            m_n = 1.0 / float(normal_b @ mobilities[i] @ normal_b)
+            bound = max(bound, float(speed_in[i]) * math.sqrt(m_n / spec.stiffness_n_per_m[i]))
+    return bound
 
 
 def heavy_deep_green(extra_volume_m3=-1.0, **overrides):
@@ -156,7 +177,10 @@ def test_flying_square_lands_on_the_seabed_takes_off_and_flies_again_after_slack
     L, t = traj.loads, traj.t
     flow_speed = np.abs(np.cos(2.0 * np.pi * t / 600.0))
     lowest = np.array([lowest_height(plant.design.contact.points_m, x) for x in traj.x])
-    assert lowest.min() > -0.3 and traj.x[:, 5].max() < 0.0          # never through the seabed (6 m without it)
+    # never through the seabed (6 m below it without one): no point sinks deeper than its normal
+    # kinetic energy can push it into its own spring, a bound from this flight's own touchdowns
+    # rather than a number one trajectory happens to meet (the flight is chaotic)
+    assert -lowest.min() <= impact_penetration_bound(plant.design, traj.x) and traj.x[:, 5].max() < 0.0
     assert traj.event("seabed") is None and traj.event("seabed_contact") is not None
     flying = (t > 5) & (t < 35)
     assert L["speed"][flying].mean() > 2.0 * 1.0                                   # flies
