@@ -1,4 +1,4 @@
-"""``kite-env COMMAND [ARGS]``: the project's command-line tools in one console command.
+"""``kite-env COMMAND [ARGS]``: the project's command-line tools in one console command::
 
     kite-env simulate [--design ... --speed ... --rudder-deg ...]    one flight, thesis-style plots
     kite-env benchmark --agent baseline|constant|random|MODEL --suite quick|full [--compare A B ...]

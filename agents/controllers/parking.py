@@ -24,9 +24,9 @@ slack water, and in water shallower than its tether sphere it breaks the surface
 The steering uses the design's identified turn-rate law ``chi_dot = -c1 v_a (delta - c0)``
 (``configs/baseline/``, as the baseline does) to turn the course error into a rudder.
 
-The supervisor asks a parking controller for two things: :meth:`parked_design` (the design as
-parked, its ballast taken on) and the rudder, ``__call__(t, x, loads) -> rad`` (the controller of
-``kite_env.simulate``).
+The supervisor asks a parking controller for two things: :meth:`SeabedParking.parked_design`
+(the design as parked, its ballast taken on) and the rudder, ``__call__(t, x, loads) -> rad`` (the
+controller of ``kite_env.simulate``).
 """
 
 from __future__ import annotations

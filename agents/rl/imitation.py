@@ -20,7 +20,7 @@ from agents.rl.residual import GroupTeachers
 def collect(venv, steps: int, student=None, progress: bool = True,
             env_config: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Raw observations and teacher actions from ``steps`` vector steps of a ``VecNormalize`` over a
-    :class:`KiteVecEnv`. The teacher sees the original observations and acts, or, with a
+    :class:`~agents.rl.vec_env.KiteVecEnv`. The teacher sees the original observations and acts, or, with a
     ``student`` (an SB3 policy on normalised observations), only labels while the student acts.
     ``env_config``: the env keywords the kites were made with (the teachers' depth limits)."""
     teachers = GroupTeachers(venv.unwrapped, env_config)

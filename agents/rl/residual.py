@@ -59,7 +59,7 @@ class GroupTeachers:
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """A VecEnv (a :class:`KiteVecEnv`, possibly under ``VecMonitor``) whose actions are corrections
+    """A VecEnv (a :class:`~agents.rl.vec_env.KiteVecEnv`, possibly under ``VecMonitor``) whose actions are corrections
     to the baseline and whose observations carry the baseline's command last."""
 
     def __init__(self, venv, scale: float, env_config: dict | None = None):

@@ -11,15 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-# the algorithms ``kite-env train --algo`` knows: SB3's, then sb3-contrib's (ARS through its batched
-# evaluation on the native vector env, agents.rl.ars)
+#: the algorithms ``kite-env train --algo`` knows: SB3's, then sb3-contrib's (ARS through its batched
+#: evaluation on the native vector env, agents.rl.ars)
 ALGORITHMS = ("ppo", "sac", "td3", "tqc", "recurrentppo", "ars")
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
 META_FILE = "policy.json"
 BEST_DIR = "best"
 CHECKPOINT_DIR = "checkpoints"
-EVALUATIONS_FILE = "evaluations.csv"      # one row per evaluation on the eval suite:
+EVALUATIONS_FILE = "evaluations.csv"      #: one row per evaluation on the eval suite, columns EVALUATION_COLUMNS
+#: the columns of an evaluations.csv
 EVALUATION_COLUMNS = ("timesteps", "wall_clock_s", "cpu_time_s", "mean_return", "mean_power_kw", "terminations")
 _CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps")
 

@@ -3,7 +3,7 @@ this module path; loading a policy to fly it does without them, ``agents.rl.sb3.
 
 from __future__ import annotations
 
-CRITIC_WARMUP_CLIP = 0.005      # PPO's clip range while the critic warms up: the policy barely moves
+CRITIC_WARMUP_CLIP = 0.005      #: PPO's clip range while the critic warms up: the policy barely moves
 
 
 class CriticWarmupClipRange:

@@ -8,7 +8,7 @@ import tomllib
 from pathlib import Path
 
 ENV_ID = "TidalKite-v0"
-# the keys of a config that describe the run, not the algorithm (the rest are its hyperparameters)
+#: the keys of a config that describe the run, not the algorithm (the rest are its hyperparameters)
 META_KEYS = ("n_timesteps", "policy", "designs", "env_kwargs", "design_env_kwargs", "design_randomisation",
              "normalize", "eval", "checkpoint_freq_steps", "behaviour_cloning", "residual", "critic_warmup_fraction")
 SELECTIONS = ("power", "return")           # eval.select: which evaluation is the best

@@ -1,4 +1,5 @@
-"""Stable-Baselines3 glue: an SB3 ``VecEnv`` over native ``TidalKiteVectorEnv``s.
+"""Stable-Baselines3 glue: an SB3 ``VecEnv`` over native vector envs
+(:class:`~kite_env.envs.TidalKiteVectorEnv`).
 
 SB3's algorithms take only SB3's own ``VecEnv``; this adapter drives one native vector env per
 design (kites of several designs train one policy) with the same-step autoreset SB3 expects:
@@ -64,10 +65,10 @@ class KiteVecEnv(VecEnv):
         [low, high], ...}}`` splits each design's kites into ``g`` groups (as evenly as they go, at
         most one group per kite), each
         a kite whose fields are the nominal's times factors drawn uniformly once from a generator
-        seeded by ``seed`` (fields as :func:`kite_env.design.kite_design.scaled_overrides` names them; keys joined
-        by ``+`` share one factor, e.g. ``"mass_kg+inertia_kg_m2"``). Groups are whole ``block``s of
+        seeded by ``seed`` (fields as :func:`kite_env.design.scaled_overrides` names them; keys joined
+        by ``+`` share one factor, e.g. ``"mass_kg+inertia_kg_m2"``). Groups are whole blocks (``block``) of
         kites (ARS: the candidates of one evaluation episode fly one kite). The draws are in
-        :attr:`group_factors`."""
+        ``group_factors``."""
         rng = np.random.default_rng([int(seed), 1103])
         groups, factors = [], []
         for d, n in design_envs.items():

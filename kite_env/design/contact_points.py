@@ -1,6 +1,6 @@
-"""Seabed contact points of a design and their springs (:class:`ContactSpec`), from its geometry
-and mass matrix; the compiled contact force that uses them is :mod:`kite_env.plant.contact`, whose
-docstring gives the model and how the stiffness is tuned.
+"""Seabed contact points of a design and their springs, from its geometry and mass matrix
+(:class:`~kite_env.design.contact_points.ContactSpec`); the compiled contact force that uses them
+is :mod:`kite_env.plant.contact`, whose docstring gives the model and how the stiffness is tuned.
 
 Parameters come from the design file's ``[contact]`` section (all optional): ``points_m`` (design
 frame), ``frequency_hz``, ``damping_ratio`` and ``friction_coefficient``.

@@ -4,7 +4,7 @@ A benchmark suite or a power curve is hundreds of episodes that do not depend on
 :func:`get_executor` turns an ``executor`` argument into an object with
 ``map(fn, shared, items, progress=None) -> [fn(shared, item) for item in items]``:
 
-* ``"local"`` (the default, also ``None``): a pool of local processes (``spawn``ed, one per core,
+* ``"local"`` (the default, also ``None``): a pool of local processes (started with ``spawn``, one per core,
   at most one per item);
 * ``"serial"``: one local process, one item after the other;
 * ``"ray"``: Ray tasks (the ``[cluster]`` extra). ``ray.init()`` is called unless Ray is already

@@ -22,7 +22,7 @@ FIT_VARIABLES = ("alpha_rad", "beta_rad", "speed_m_s", "yaw_rate_hat", "rudder_r
 MAX_ORDER = 5                 # Legendre order of beta, speed, yaw rate and rudder
 ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o above it is a cubic
 MAX_ALPHA_SEGMENTS = 20       # B-spline of o - 2 segments (at most this many)
-BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (kite_env.plant.kernel.work_size's)
+BASIS_SLOTS = 20              #: scratch floats for the five inputs' basis values (kite_env.plant.kernel.work_size's)
 
 
 def legendre_values(s: np.ndarray, order: int = MAX_ORDER) -> np.ndarray:

@@ -209,13 +209,13 @@ def _scale(x, lo, hi):
 def surface_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients and an envelope-clamp flag; a pure function of arrays.
 
-    ``rows`` is :attr:`ResponseSurface.rows`, ``(prod(shape), LANES)``: a term's six coefficients
+    ``rows`` is the surface's ``rows`` array, ``(prod(shape), LANES)``: a term's six coefficients
     side by side; ``scratch`` holds at least ``BASIS_SLOTS + prod(shape)`` floats. The basis values
     of the five scaled inputs (Legendre polynomials by their recurrence; for a spline alpha,
     ``shape[0] > 4``, its four non-zero B-splines, whose coefficients are contiguous from the
     segment's first spline on) go to the first ``BASIS_SLOTS`` floats, are multiplied out once into
     the weights of the first four inputs, and each weight meets the rows of its run over the fifth
-    input, all six coefficients at once in the lanes of a vector (:func:`kite_env._numba.simd.weighted_rows`).
+    input, all six coefficients at once in the lanes of a vector (``kite_env._numba.simd.weighted_rows``).
     """
     v_safe = max(speed, 1e-6)
     clamped = False
