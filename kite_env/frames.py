@@ -25,12 +25,11 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = {"cache": True, "nogil": True}
-
+from kite_env._numba import JIT
 
 # --- compiled scalar kernels -------------------------------------------------------------------
 
-@njit(**_JIT)
+@njit(**JIT)
 def rotation_t(eta, e1, e2, e3):
     """Body-to-NED rotation matrix of a unit quaternion, as 9 floats in row-major order."""
     return (
@@ -46,7 +45,7 @@ def rotation_t(eta, e1, e2, e3):
     )
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def quaternion_rate_t(eta, e1, e2, e3, p, q, r):
     """``q_dot = T(q) omega`` with ``T(q)`` of :doc:`/physics/frames_and_state` (thesis 4.9-4.10)."""
     return (
@@ -57,7 +56,7 @@ def quaternion_rate_t(eta, e1, e2, e3, p, q, r):
     )
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def euler_to_quaternion_t(phi, theta, psi):
     """Unit quaternion of zyx Euler angles (roll phi, pitch theta, yaw psi), scalar first."""
     cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
@@ -71,14 +70,14 @@ def euler_to_quaternion_t(phi, theta, psi):
     )
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def flow_axes_t(direction_rad):
     """Unit vectors (NED) of the flow's sphere frame: downstream, right (looking downstream), up."""
     c, s = math.cos(direction_rad), math.sin(direction_rad)
     return (c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, -1.0)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def sphere_coordinates_t(px, py, pz, fc, fs):
     """Azimuth, elevation and radius of a NED point; ``(fc, fs)`` = cos/sin of the flow direction.
 
@@ -93,7 +92,7 @@ def sphere_coordinates_t(px, py, pz, fc, fs):
     return azimuth, elevation, radius
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def sphere_rates_t(px, py, pz, vx, vy, vz, fc, fs):
     """Azimuth rate, elevation rate (rad/s) and course angle (rad) of a NED point moving at v.
 
@@ -188,6 +187,8 @@ def sphere_position(azimuth: float, elevation: float, radius: float,
     )
 
 
+@njit(**JIT)
 def wrap_angle(a):
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+    """An angle (rad) wrapped to [-pi, pi]: ``atan2(sin a, cos a)``, a scalar, from Python and from
+    kernels (the same bits in both: one compiled function)."""
+    return math.atan2(math.sin(a), math.cos(a))

@@ -23,11 +23,10 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
+from kite_env._numba import JIT
 
-_JIT = {"cache": True, "nogil": True}
 
-
-@njit(**_JIT)
+@njit(**JIT)
 def lemniscate_t(s, lam0, phi0, a, b):
     """Azimuth, elevation and their derivatives with respect to ``s``."""
     k = (a / b) ** 2
@@ -41,7 +40,7 @@ def lemniscate_t(s, lam0, phi0, a, b):
     return lam, phi, dlam, dphi
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def great_circle_t(lam1, phi1, lam2, phi2):
     """Angular distance and the bearing (course from "up" towards "right") from point 1 to 2."""
     dl = lam2 - lam1
@@ -52,7 +51,7 @@ def great_circle_t(lam1, phi1, lam2, phi2):
     return math.acos(c), bearing
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def closest_point_t(lam, phi, lam0, phi0, a, b, s_guess, window):
     """Path parameter of the closest path point within ``s_guess +- window`` (a window keeps the
     search on the current leg at the crossing), with its distance and the path's course there."""
@@ -87,7 +86,7 @@ def closest_point_t(lam, phi, lam0, phi0, a, b, s_guess, window):
     return s % (2.0 * math.pi), d, course
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _points(n, lam0, phi0, a, b):
     out = np.empty((n, 2))
     for i in range(n):

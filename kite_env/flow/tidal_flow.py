@@ -39,10 +39,9 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
+from kite_env._numba import JIT
 from kite_env.flow.site import SiteTable
 from kite_env.flow.turbulence import SCRATCH_SIZE, draw_modes, empty_modes, mode_sum_t
-
-_JIT = {"cache": True, "nogil": True}
 
 # Layout of a flow's parameter row (what the compiled plant sees, one row per kite).
 F_MEAN, F_AMP, F_OMEGA, F_PHASE = 0, 1, 2, 3
@@ -61,7 +60,7 @@ TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _segment(site_t, k, t):
     """Index ``i`` of the record segment ``[site_t[k, i], site_t[k, i + 1])`` holding ``t``, clamped
     to the first and last segments (bisection: records are days long)."""
@@ -75,7 +74,7 @@ def _segment(site_t, k, t):
     return lo
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _site_mean(site_v, site_t, site_h, k, t, h):
     """Bilinear north/east velocity of site table ``k`` at record time ``t`` and its t and h
     derivatives."""
@@ -102,7 +101,7 @@ def _site_mean(site_v, site_t, site_h, k, t, h):
     return vn, ve, vn_t, ve_t, vn_h, ve_h
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def mean_flow_t(t, z, row, site_v, site_t, site_h):
     """The mean (not turbulent) flow at time ``t`` and depth coordinate ``z`` with its rates.
 
@@ -161,7 +160,7 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h, h, shear, dshear
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _site_displacement(site_v, site_t, k, j, t):
     """Displacement (north, east) of the water at record height columns ``j`` and ``j + 1`` of site
     table ``k`` from its first time to record time ``t`` (one segment lookup for both): the running
@@ -182,14 +181,14 @@ def _site_displacement(site_v, site_t, k, j, t):
             _segment_integral(site_v, k, i, i1, j + 1, 1, tau, g))
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _segment_integral(site_v, k, i, i1, col, axis, tau, g):
     """Running integral at record time ``i`` plus ``tau v_i + g (v_i1 - v_i)``, of one component."""
     v0 = site_v[k, i, col, axis]
     return site_v[k, i, col, 2 + axis] + tau * v0 + g * (site_v[k, i1, col, axis] - v0)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     """Displacement (north, east) of the water at height ``h`` from record time ``t0`` to ``t0 + t``
     in site table ``k`` (the exact integral of its bilinear velocity), and its derivative in height."""
@@ -207,7 +206,7 @@ def _site_advection(site_v, site_t, site_h, k, t0, t, h):
             in_h * (n1 - n0) / dh, in_h * (e1 - e0) / dh)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _abs_tide_integral(theta, row):
     """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP`` to ``theta`` (a tide whose
     speed changes sign): whole periods, then the positive part and the negative part."""
@@ -222,7 +221,7 @@ def _abs_tide_integral(theta, row):
     return turns * row[F_TIDE_PERIOD] + part
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def tide_advection_t(t, row):
     """``(int_0^t s+ dt, int_0^t s- dt)``: the water's travel towards the flood and towards the ebb
     direction since t = 0, per unit shear factor (``s+``, ``s-`` the positive and negative parts
@@ -245,7 +244,7 @@ def tide_advection_t(t, row):
     return 0.5 * (travel + signed), 0.5 * (travel - signed)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _advection(t, h, shear, dshear, row, site_v, site_t, site_h):
     """:func:`advection_t` at the held height ``h`` with the shear factor and its derivative."""
     if int(row[F_SITE]) >= 0:
@@ -256,7 +255,7 @@ def _advection(t, h, shear, dshear, row, site_v, site_t, site_h):
     return shear * xn, shear * xe, dshear * xn, dshear * xe
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def advection_t(t, z, row, site_v, site_t, site_h):
     """The water's displacement ``X(t, h)`` (north, east) at depth coordinate ``z`` since t = 0 (a
     site table: since its first time), and its derivative in height ``h = -z``."""
@@ -264,7 +263,7 @@ def advection_t(t, z, row, site_v, site_t, site_h):
     return _advection(t, m[15], m[16], m[17], row, site_v, site_t, site_h)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h, scratch):
     """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
     path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``;

@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from kite_env._numba import JIT, JIT_INLINE
 from kite_env._numba.simd import dot, fma
 
 N_MODES = 64
@@ -69,7 +70,7 @@ def draw_modes(rng: np.random.Generator, length_m: float, n_modes: int = N_MODES
     return modes
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT)
 def _modes_from_uniforms(u, k_e, y_table, cdf_table):
     """The modes before whitening from five rows of uniform draws: the quantile within each
     equal-energy band, the direction of k (cosine of its polar angle, azimuth), the amplitude's
@@ -105,7 +106,7 @@ _INV_TWO_PI = 1.0 / (2.0 * math.pi)
 SCRATCH_SIZE = 2 * N_MODES          # floats of scratch :func:`mode_sum_t` needs
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**JIT_INLINE)
 def _sincos(theta):
     """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
     17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]) by Horner's rule in fused
@@ -132,7 +133,7 @@ def _sincos(theta):
     return c * c - s * s, 2.0 * s * c
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT)
 def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
     """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s);
     ``scratch`` holds at least :data:`SCRATCH_SIZE` floats.

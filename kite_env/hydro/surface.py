@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
+from kite_env._numba import JIT as _JIT
 from kite_env._numba.simd import LANES, weighted_rows
 
 COEFFICIENTS = ("CD", "CL", "CSF", "Croll", "Cpitch", "Cyaw")
@@ -60,8 +61,6 @@ MAX_ORDER = 5                 # Legendre order of beta, speed, yaw rate and rudd
 ALPHA_LEGENDRE = 3            # alpha: Legendre up to this order; an order o above it is a cubic
 MAX_ALPHA_SEGMENTS = 20       # B-spline of o - 2 segments (at most this many)
 BASIS_SLOTS = 20              # scratch floats for the five inputs' basis values (_core.work_size's 20)
-
-_JIT = {"cache": True, "nogil": True}
 
 
 # --- tables ------------------------------------------------------------------------------------

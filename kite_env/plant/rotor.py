@@ -22,6 +22,8 @@ import math
 
 from numba import njit
 
+from kite_env._numba import JIT
+
 MAX_THRUST_COEFFICIENT = 8.0 / 9.0      # a = 1/3, the top of the curve's monotone branch
 
 
@@ -40,7 +42,7 @@ def design_point(thrust_coefficient: float, power_coefficient: float) -> tuple[f
     return a0, cp / cp_ideal
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT)
 def induction_for_power_t(g):
     """The induction ``a`` in [0, 1/3] with ``4 a (1 - a)^2 = g``; ``g`` is held to [0, 16/27]."""
     c = min(max(1.0 - 3.375 * g, -1.0), 1.0)

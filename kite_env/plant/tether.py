@@ -36,11 +36,13 @@ import math
 
 from numba import njit
 
+from kite_env._numba import JIT_INLINE
+
 SERIES_BELOW = 1e-5          # |a|^2 / |b|^2 below which the series replaces the closed form
 _K2_ZERO = 1e-20             # k^2 below this: a parallel to b (the asinh terms vanish)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**JIT_INLINE)
 def _primitives(t, k2, k):
     """The antiderivatives of ``S``, ``t S``, ``t^2 S`` at ``t``."""
     s = math.sqrt(t * t + k2)
@@ -49,7 +51,7 @@ def _primitives(t, k2, k):
             0.25 * t * s * s * s - 0.125 * k2 * t * s - 0.125 * k2 * k2 * ash)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**JIT_INLINE)
 def drag_integral_t(a, b):
     """``I = int_0^1 x |x a - b| (x a - b) dx`` (m^2/s^2) for the 3-vectors ``a`` and ``b`` (the
     attachment's and the current's velocities normal to the tether), as a 3-tuple."""
