@@ -1,4 +1,4 @@
-"""Cost of one compiled right-hand side (``kite_env.plant.kernel.rhs``) by flow, in nanoseconds per call.
+"""Cost of one compiled right-hand side (:func:`kite_env.plant.kernel.rhs`) by flow, in nanoseconds per call.
 
     python scripts/rhs_cost.py [--design deep_green] [--calls 200000] [--repeats 15] [--out out/rhs_cost.json]
 
@@ -22,10 +22,12 @@ import numpy as np
 from numba import njit
 from tqdm import tqdm
 
+from kite_env._numba import JIT
 from kite_env.evaluation.report import write_measurement
 from kite_env.flow.tidal_flow import TidalFlow
-from kite_env.plant import kernel as _core
+from kite_env.plant.kernel import rhs
 from kite_env.plant.kite_plant import KitePlant
+from kite_env.plant.layout import A_SIZE, STATE_SIZE, W_RHS_SCRATCH, X_RATES, X_VELOCITY, rk4_work_size
 
 FLOWS = {
     "steady 1.6 m/s": {"speed": 1.6, "direction_deg": 30.0},
@@ -37,11 +39,11 @@ FLOWS = {
 }
 
 
-@njit(cache=True, nogil=True)
-def _loop(calls, t0, x, delta, prm, hydro, flow, xdot, aux, scratch):
+@njit(**JIT)
+def _loop(calls, t0, x, delta, prm, surface, row, modes, site, xdot, aux, scratch):
     acc = 0.0
     for k in range(calls):
-        _core.rhs(t0 + 1e-3 * k, x, delta, prm, *hydro, *flow, xdot, aux, False, scratch)
+        rhs(t0 + 1e-3 * k, x, delta, prm, surface, row, modes, site, xdot, aux, False, scratch)
         acc += xdot[0]
     return acc
 
@@ -50,17 +52,17 @@ def configuration(design: str, flow_kwargs: dict, calls: int):
     flow = TidalFlow(water_depth_m=100.0, **flow_kwargs)
     plant = KitePlant(design, flow)
     x = plant.initial_state(50.0)
-    x[0] = 10.0
-    x[6:9] = [0.02, -0.01, 0.05]
-    hydro = tuple(plant.hydro_arrays)
-    flow_arrays = tuple(plant.flow_arrays)
-    xdot = np.empty(13)
-    aux = np.zeros(_core.A_SIZE)
-    scratch = np.zeros(_core.work_size(hydro[0].shape[0]))[_core.W_RK4:]
+    x[X_VELOCITY] = 10.0
+    x[X_RATES:X_RATES + 3] = [0.02, -0.01, 0.05]
+    surface = plant.surface
+    row, modes, site = plant.flow_arrays
+    xdot = np.empty(STATE_SIZE)
+    aux = np.zeros(A_SIZE)
+    scratch = np.zeros(rk4_work_size(surface[0].shape[0]))[W_RHS_SCRATCH:]
 
     def run() -> float:
         t = time.process_time()
-        _loop(calls, 1.0, x, 0.05, plant.prm, hydro, flow_arrays, xdot, aux, scratch)
+        _loop(calls, 1.0, x, 0.05, plant.prm, surface, row, modes, site, xdot, aux, scratch)
         return (time.process_time() - t) / calls
 
     run()                       # compile and warm up

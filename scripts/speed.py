@@ -38,9 +38,10 @@ import numpy as np
 from tqdm import tqdm
 
 import kite_env
-from kite_env.envs import step_kernel as _envcore
+from kite_env.envs.layout import KS_RUDDER, KS_STATE, KS_TIME
 from kite_env.evaluation.report import write_measurement
-from kite_env.plant import kernel as _core
+from kite_env.plant.kernel import plant_step_batch
+from kite_env.plant.layout import STATE_SIZE
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
 RUN_S = 0.25           # each timed run lasts about this long
@@ -127,17 +128,16 @@ def plant_rk4(n, threads):
     for _ in range(200):
         vec.step(action)
     b = vec.batch
-    x0 = b.kites[:, :13].copy()
+    x0 = b.kites[:, KS_STATE:KS_STATE + STATE_SIZE].copy()
     x = x0.copy()
-    t0 = b.kites[:, _envcore.KS_T].copy()
-    delta = b.kites[:, _envcore.KS_DELTA].copy()
+    t0 = b.kites[:, KS_TIME].copy()
+    delta = b.kites[:, KS_RUDDER].copy()
     work = b.work.copy()
     aux = b.aux.copy()
 
     def step():
         x[:] = x0
-        _core.plant_step_batch(t0, x, delta, b.dt, b.prm, *b.hydro_arrays, b.rows, b.modes, *b.site_arrays, work,
-                               aux)
+        plant_step_batch(t0, x, delta, b.dt, b.prm, b.surface, b.rows, b.modes, b.site_arrays, work, aux)
 
     return Timed(f"plant RK4 alone, N = {n}{thread_label(threads)}", step, n, threads)
 

@@ -3,7 +3,7 @@
     python scripts/surface_speed.py [--reference DIR] [--repeats 30] [--out out/surface_speed.json]
 
 For each design: nanoseconds per evaluation of the compiled surface (``hydro.surface_eval_t`` at
-points spread over the envelope) and per right-hand side (``_core.rhs_batch`` over states of a
+points spread over the envelope) and per right-hand side (:func:`kite_env.plant.kernel.rhs_batch` over states of a
 flight, loads included), with the design's stored fit and, if ``--reference DIR`` holds
 ``NAME.fit.json`` files (e.g. an earlier commit's, ``git show REV:configs/designs/NAME.fit.json``),
 with those, in interleaved rounds on the same states (best of ``--repeats``; compare the ratios,
@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from kite_env import KitePlant, TidalFlow, load_design, simulate
 from kite_env.hydro.surface import ResponseSurface, _surface_eval_many
-from kite_env.plant import kernel as _core
+from kite_env.plant.kernel import rhs_batch
+from kite_env.plant.layout import A_SIZE, STATE_SIZE, rk4_work_size
 
 DESIGNS = ("deep_green", "ncsu_fullscale", "flying_square")
 POINTS = 20000
@@ -52,17 +53,17 @@ def cases(design, surface: ResponseSurface, states: np.ndarray, rng) -> dict:
     plant = KitePlant(design.replace(hydro=surface), TidalFlow(speed=1.6, turbulence_intensity=0.05, seed=1,
                                                                 water_depth_m=1.2 * design.sphere_radius_m))
     n = len(states)
-    row, knots, sv, st, sh = plant.flow_arrays(60.0)
+    row, knots, site = plant.flow_arrays
     rows = np.repeat(row[None], n, axis=0)
     knot_rows = np.repeat(knots[None], n, axis=0)
-    xdot = np.empty((n, 13))
-    aux = np.empty((n, _core.A_SIZE))
-    work = np.zeros((n, _core.work_size(surface.rows.shape[0])))
+    xdot = np.empty((n, STATE_SIZE))
+    aux = np.empty((n, A_SIZE))
+    work = np.zeros((n, rk4_work_size(surface.rows.shape[0])))
     t = np.zeros(n)
     delta = np.zeros(n)
 
     def eval_rhs():
-        _core.rhs_batch(t, states, delta, plant.prm, *plant.hydro_arrays, rows, knot_rows, sv, st, sh, xdot, aux, work)
+        rhs_batch(t, states, delta, plant.prm, plant.surface, rows, knot_rows, site, xdot, aux, work)
 
     return {"surface": (eval_surface, POINTS), "rhs": (eval_rhs, n)}
 

@@ -41,8 +41,8 @@ from tqdm import tqdm
 from agents.controllers.baseline import FigureEightController, default_config
 from kite_env import FORCE_SOURCES, KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import check_number, configs_dir
-from kite_env.envs.batch import default_config as env_default_config
 from kite_env.envs.batch import depth_limits
+from kite_env.envs.config import default_config as env_default_config
 from kite_env.evaluation.benchmark import run_episode
 
 # Tuning scenarios, none of any benchmark suite's; water depth and start depth in tether-sphere

@@ -7,7 +7,8 @@ own rotation and quaternion kinematics (:doc:`/physics/frames_and_state`), wind 
 the response surface evaluated from its stored tensor with its own Legendre polynomials, its own
 flow (tide, shear, and the turbulence's mode sum from the flow's mode data, advected by the
 displacement it integrates itself), momentum theory for the turbine and quadrature for the tether's
-drag: an independent code path to the hand-expanded scalar arithmetic of ``kite_env.plant.kernel.rhs``.
+drag: an independent code path to the hand-expanded scalar arithmetic of ``kite_env.plant.kernel.rhs``
+(and its force blocks, ``kite_env.plant.forces``).
 """
 
 from __future__ import annotations

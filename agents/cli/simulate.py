@@ -28,8 +28,8 @@ from tqdm import tqdm
 
 from agents import make_agent
 from kite_env import KitePlant, TidalFlow, load_design, simulate
-from kite_env.envs.batch import default_config
 from kite_env.envs.batch import reference_path as env_reference_path
+from kite_env.envs.config import default_config
 from kite_env.evaluation.benchmark import episode_metrics, run_episode, trajectory_record
 from kite_env.evaluation.plots import position_history_figure, time_series_figure, trajectory_figure
 from kite_env.frames import sphere_position

@@ -55,7 +55,7 @@ from agents.base import Agent
 from kite_env._config import check_number, configs_dir, load_toml, merge_config
 from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.envs.batch import FREE_CONFIG_KEYS, depth_limits, reference_path
-from kite_env.envs.batch import default_config as env_default_config
+from kite_env.envs.config import default_config as env_default_config
 from kite_env.envs.figure_eight import FigureEight, closest_point_t, great_circle_t, lemniscate_t
 
 FLY_RIGHT, TURN_RIGHT, FLY_LEFT, TURN_LEFT = 0, 1, 2, 3

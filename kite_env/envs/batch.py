@@ -17,85 +17,53 @@ import numpy as np
 from kite_env._config import check_choice, check_number, merge_config
 from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.design.trim import glide_figures, loyd_power_w
-from kite_env.envs import step_kernel as _envcore
+from kite_env.envs.config import FLOW_FIXED, FLOW_RANGES, FREE_CONFIG_KEYS, POWER_SCALES, RESET_OPTIONS, default_config
 from kite_env.envs.figure_eight import FigureEight
+from kite_env.envs.layout import (
+    E_CONTROL_PERIOD,
+    E_MAX_STEPS,
+    E_MAX_TWIST,
+    E_OBSERVE_PATH,
+    E_PENALTY_ZONE_WIDTH,
+    E_SEABED_LIMIT,
+    E_SIZE,
+    E_STALL_ALPHA,
+    E_STALL_SPEED_RATIO,
+    E_STALL_TIME,
+    E_SURFACE_LIMIT,
+    E_TASK_IS_TRACK,
+    E_TENSION_FRACTION,
+    E_TRACK_SIGMA,
+    E_WEIGHT_DEPTH_MARGIN,
+    E_WEIGHT_ENVELOPE,
+    E_WEIGHT_OVER_TENSION,
+    E_WEIGHT_POWER,
+    E_WEIGHT_RUDDER_RATE,
+    E_WEIGHT_TERMINATION,
+    E_WEIGHT_TRACK,
+    END_NONE,
+    END_REASONS,
+    I_HYDRO_ENVELOPE_EXCEEDED,
+    I_POWER_REFERENCE_W,
+    I_REWARDS_END,
+    I_REWARDS_START,
+    I_SIZE,
+    INFO_KEYS,
+    KITE_STATE,
+    KS_POWER_REFERENCE,
+    KS_SIZE,
+    KS_STATE,
+    O_POWER_SIZE,
+    O_TRACK_SIZE,
+    REWARD_KEYS,
+    TRUNCATION_REASON,
+)
+from kite_env.envs.step_kernel import env_observe_one, env_step_parallel, env_step_serial, step_work_size
 from kite_env.flow.site import resolve_site
 from kite_env.flow.tidal_flow import F_SITE, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
 from kite_env.flow.turbulence import MODE_ROWS, N_MODES
-from kite_env.plant import kernel as _core
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
-
-
-def default_config() -> dict[str, Any]:
-    """The declarative defaults of ``TidalKite-v0``; ranges are ``[low, high]`` drawn uniformly at
-    each reset, ``None`` means "scaled to the design" as noted."""
-    return {
-        "design": "deep_green",            # name or path of a design, or a KiteDesign
-        "design_overrides": {},            # KiteDesign fields to replace, e.g. {"tether": {"length_m": 100.0}}
-        "task": "power",                   # "power" (electric power; needs a turbine) or "track" (the reference eight)
-        "control_period_s": 0.1,           # s, one env step
-        "episode_length_s": 300.0,         # s, truncation (the one episode length; max_episode_steps = this / period)
-        "flow": {
-            "speed_m_s": [1.0, 2.5],       # m/s, surface speed
-            "direction_deg": [0.0, 360.0], # deg, towards; the observation is flow-relative
-            "turbulence_intensity": [0.0, 0.1],
-            "turbulence_time_s": [5.0, 20.0],   # s, integral time scale
-            "shear_exponent": [0.0, 0.143],     # power-law exponent (1/7 at most)
-            "water_depth_m": None,         # m; None: [0.8, 1.05] x the tether sphere radius
-            "site": None,                  # a site (name in configs/sites/, path of its TOML, or a Site):
-                                           # its record replaces speed, direction, shear and water depth
-            "site_time_s": None,           # s, the record's time at the episode's start; None: the
-                                           # record's first time to its last minus the episode length
-        },
-        "start_depth_m": None,             # m below the surface; None: start height [0.35, 0.55] x radius
-        "limits": {
-            "surface_m": None,             # m, least depth below the surface; None: half the span
-            "seabed_m": None,              # m, least height above the seabed; None: 0.07 x radius
-            "margin_m": None,              # m, width of the penalised zone inside each limit; None: 0.09 x radius
-            "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
-        },
-        "stall": {
-            "alpha_deg": None,             # |alpha| beyond this (deg; None: the design's stall angle,
-                                           # KiteDesign.stall_alpha_rad, its table's lift maximum) ...
-            "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
-            "time_s": 3.0,                 # ... for this long ends the episode
-        },
-        "reward": {
-            "power": 1.0,                  # x electrical power / the power scale (task "power")
-            "scale": "rated",              # power scale: "rated" power, or "loyd": Loyd's limit of the episode's flow
-            "track": 1.0,                  # x exp(-(d/sigma)^2) (1 + cos(course error))/2 (task "track")
-            "track_sigma_deg": 3.0,        # deg
-            "depth_margin": 1.0,           # x ((zone - margin)/zone)^2 inside each limit's zone
-            "over_tension": 1.0,           # x ((T/T_break - f)/(1 - f))^2 above the fraction f
-            "tension_fraction": 0.8,
-            "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
-            "envelope": 0.3,               # per step outside the hydrodynamic table (the model is not valid there)
-            "termination": 10.0,           # once, when the episode terminates
-        },
-        "observation": {
-            "path": False,                 # the track task's path features (obs 18-20) in the task power too
-        },
-        "path": {                          # the reference figure eight (task "track", benchmark path error)
-            "width_deg": 60.0,             # azimuth span, deg
-            "height_deg": 24.0,            # elevation span, deg (reduced to fit between the limits)
-            "placement": "low",            # "low": lowest point on the floor of the band; "centre"
-        },
-    }
-
-
-# the drawn flow quantities: config key -> (TidalFlow keyword, allowed range)
-FLOW_RANGES = {
-    "speed_m_s": ("speed", 0.0, 5.0), "direction_deg": ("direction_deg", -360.0, 720.0),
-    "turbulence_intensity": ("turbulence_intensity", 0.0, 0.5),
-    "turbulence_time_s": ("turbulence_time_s", 0.1, 3600.0), "shear_exponent": ("shear_exponent", 0.0, 1.0),
-    "water_depth_m": ("water_depth_m", 5.0, 1000.0),
-}
-# TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
-FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
-              "shear_reference_height_m", "seed")
-RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
-FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
-POWER_SCALES = ("rated", "loyd")
+from kite_env.plant.layout import A_SIZE, STATE, STATE_SIZE, X_QUATERNION
 
 
 def has_turbine(design: KiteDesign) -> bool:
@@ -176,17 +144,36 @@ class KiteBatch:
     def set_design(self, design, overrides=None) -> None:
         """Rebuild the batch for a design (a name, a path or a KiteDesign) with ``overrides`` of its
         fields; every kite needs a reset afterwards."""
+        self._load_design(design, overrides)
+        self._check_episode()
+        self._check_reward()
+        # no seabed contact: an episode ends at the seabed limit, above it
+        self.plant = KitePlant(self.design, TidalFlow(speed=0.0),
+                               forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
+        self.prm = self.plant.prm
+        self.surface = self.plant.surface
+        self.ep = self.episode_parameters()
+        self._allocate()
+        self._configure_site()
+
+    def _load_design(self, design, overrides) -> None:
+        """The design, and the task it can fly."""
         cfg = self.config
         if not isinstance(overrides or {}, dict):
             raise ValueError(f"design_overrides: expected a mapping of KiteDesign fields, got {overrides!r}")
         self.design = load_design(design, **(overrides or {}))
         cfg["design"] = design
         d = self.design
-        radius = d.sphere_radius_m
         self.task = check_choice("task", cfg["task"], ("power", "track"))
         if self.task == "power" and not has_turbine(d):
             raise ValueError(f"task: 'power' needs a design with a turbine; {d.name} has none "
                              "(turbine count, diameter_m or power_coefficient is 0): use task='track'")
+
+    def _check_episode(self) -> None:
+        """Control period, episode length, the flow's and the start depth's ranges, the depth limits
+        and the twist limit, checked and scaled to the design."""
+        cfg = self.config
+        radius = self.design.sphere_radius_m
         self.dt = check_number("control_period_s", cfg["control_period_s"], 0.01, 1.0)
         self.episode_length_s = check_number("episode_length_s", cfg["episode_length_s"], self.dt, 1e6)
         self.max_steps = int(round(self.episode_length_s / self.dt))
@@ -196,65 +183,78 @@ class KiteBatch:
                                             else f[k], lo, hi) for k, (_, lo, hi) in FLOW_RANGES.items()}
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
-        self.surface_limit, self.seabed_limit, self.margin = depth_limits(d, cfg["limits"])
+        self.surface_limit, self.seabed_limit, self.margin = depth_limits(self.design, cfg["limits"])
         self.max_twist_turns = check_number("limits.twist_turns", cfg["limits"]["twist_turns"], 0.0, 1000.0,
                                             lo_open=True)
-        st = cfg["stall"]
+
+    def _check_reward(self) -> None:
+        """The reward's weights and scale, and the reference path's table."""
+        cfg = self.config
         rw = cfg["reward"]
         for k, v in rw.items():
             if k != "scale":
                 check_number(f"reward.{k}", v, 0.0, 1e6)
         self.power_scale = check_choice("reward.scale", rw["scale"], POWER_SCALES)
-        self._glide = glide_figures(d) if self.power_scale == "loyd" and self.task == "power" else None
+        self._glide = glide_figures(self.design) if self.power_scale == "loyd" and self.task == "power" else None
         check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
         check_path(cfg["path"])
 
-        # no seabed contact: an episode ends at the seabed limit, above it
-        self.plant = KitePlant(d, TidalFlow(speed=0.0), forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
-        self.prm = self.plant.prm
-        self.hydro_arrays = self.plant.hydro_arrays
-        ep = np.zeros(_envcore.E_SIZE)
-        ep[_envcore.E_DT] = self.dt
-        ep[_envcore.E_MAX_STEPS] = self.max_steps
-        ep[_envcore.E_SURFACE] = self.surface_limit
-        ep[_envcore.E_SEABED] = self.seabed_limit
-        ep[_envcore.E_ZONE] = self.margin
-        ep[_envcore.E_STALL_ALPHA] = d.stall_alpha_rad if st["alpha_deg"] is None else \
+    def episode_parameters(self) -> np.ndarray:
+        """The episode parameters for the step kernel (layout ``E_*``), with the stall and
+        observation settings checked."""
+        cfg = self.config
+        st = cfg["stall"]
+        rw = cfg["reward"]
+        ep = np.zeros(E_SIZE)
+        ep[E_CONTROL_PERIOD] = self.dt
+        ep[E_MAX_STEPS] = self.max_steps
+        ep[E_SURFACE_LIMIT] = self.surface_limit
+        ep[E_SEABED_LIMIT] = self.seabed_limit
+        ep[E_PENALTY_ZONE_WIDTH] = self.margin
+        ep[E_STALL_ALPHA] = self.design.stall_alpha_rad if st["alpha_deg"] is None else \
             math.radians(check_number("stall.alpha_deg", st["alpha_deg"], 0.0, 180.0))
-        ep[_envcore.E_STALL_SPEED] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
-        ep[_envcore.E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
-        ep[_envcore.E_TENSION_FRAC] = rw["tension_fraction"]
-        ep[_envcore.E_W_POWER] = rw["power"]
-        ep[_envcore.E_W_DEPTH] = rw["depth_margin"]
-        ep[_envcore.E_W_TENSION] = rw["over_tension"]
-        ep[_envcore.E_W_RATE] = rw["rudder_rate"]
-        ep[_envcore.E_W_TERMINAL] = rw["termination"]
-        ep[_envcore.E_W_TRACK] = rw["track"]
-        ep[_envcore.E_TASK] = 1.0 if self.task == "track" else 0.0
-        ep[_envcore.E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
-        ep[_envcore.E_MAX_TWIST] = 2.0 * math.pi * self.max_twist_turns
-        ep[_envcore.E_W_ENVELOPE] = rw["envelope"]
+        ep[E_STALL_SPEED_RATIO] = check_number("stall.speed_ratio", st["speed_ratio"], 0.0, 100.0)
+        ep[E_STALL_TIME] = check_number("stall.time_s", st["time_s"], 0.0, 1e6, lo_open=True)
+        ep[E_TENSION_FRACTION] = rw["tension_fraction"]
+        ep[E_WEIGHT_POWER] = rw["power"]
+        ep[E_WEIGHT_DEPTH_MARGIN] = rw["depth_margin"]
+        ep[E_WEIGHT_OVER_TENSION] = rw["over_tension"]
+        ep[E_WEIGHT_RUDDER_RATE] = rw["rudder_rate"]
+        ep[E_WEIGHT_TERMINATION] = rw["termination"]
+        ep[E_WEIGHT_TRACK] = rw["track"]
+        ep[E_TASK_IS_TRACK] = 1.0 if self.task == "track" else 0.0
+        ep[E_TRACK_SIGMA] = math.radians(rw["track_sigma_deg"])
+        ep[E_MAX_TWIST] = 2.0 * math.pi * self.max_twist_turns
+        ep[E_WEIGHT_ENVELOPE] = rw["envelope"]
         observe_path = cfg["observation"]["path"]
         if not isinstance(observe_path, bool):
             raise ValueError(f"observation.path: expected true or false, got {observe_path!r}")
-        ep[_envcore.E_OBS_PATH] = 1.0 if observe_path else 0.0
-        self.ep = ep
-        self.obs_size = _envcore.O_TRACK_SIZE if self.task == "track" or observe_path else _envcore.O_POWER_SIZE
+        ep[E_OBSERVE_PATH] = 1.0 if observe_path else 0.0
+        return ep
+
+    def _allocate(self) -> None:
+        """The per-kite arrays the kernels read and write, zeroed (each kite needs a reset)."""
+        observe_path = self.ep[E_OBSERVE_PATH] == 1.0
+        self.obs_size = O_TRACK_SIZE if self.task == "track" or observe_path else O_POWER_SIZE
         n = self.n
-        self.kites = np.zeros((n, _envcore.KS_SIZE))
-        self.kites[:, _envcore.KS_X + 9] = 1.0
+        self.kites = np.zeros((n, KS_SIZE))
+        self.kites[:, KS_STATE + X_QUATERNION] = 1.0
         self.rows = np.zeros((n, FLOW_ROW_SIZE))
         self.modes = np.zeros((n, MODE_ROWS, N_MODES))
-        self.work = np.zeros((n, _envcore.work_size(self.hydro_arrays[0].shape[0])))
-        self.aux = np.zeros((n, _core.A_SIZE))
+        self.work = np.zeros((n, step_work_size(self.surface[0].shape[0])))
+        self.aux = np.zeros((n, A_SIZE))
         self.obs = np.zeros((n, self.obs_size), dtype=np.float32)
-        self.info_buf = np.zeros((n, _envcore.I_SIZE))
+        self.info_buf = np.zeros((n, I_SIZE))
         self.rewards = np.zeros(n)
         self.ends = np.zeros(n, dtype=np.int64)
         self.truncs = np.zeros(n, dtype=np.bool_)
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
+
+    def _configure_site(self) -> None:
+        """The configured site (if any) and its record times, checked; no site flown yet."""
+        f = self.config["flow"]
         self.sites: list = []                              # the sites flown, by their index in site_arrays
         self.site_arrays = empty_site_arrays()             # their records stacked for the kernels
         self._site = self.resolve_site(f["site"], "flow.site")
@@ -380,18 +380,18 @@ class KiteBatch:
         ks = self.kites[i]
         path = self.reference_path(flow.water_depth_m)
         ks[:] = 0.0
-        ks[_envcore.KS_X:_envcore.KS_X + 13] = x0
-        self.ends[i] = _envcore.END_NONE
+        ks[KS_STATE:KS_STATE + STATE_SIZE] = x0
+        self.ends[i] = END_NONE
         self.truncs[i] = False
         self.rewards[i] = 0.0
-        ks[_envcore.KS_PATH:_envcore.KS_PATH + 4] = path.params
-        ks[_envcore.KS_POWER_REF] = self.power_reference_w(path, row, self.site_arrays)
+        ks[KITE_STATE.slice("path")] = path.params
+        ks[KS_POWER_REFERENCE] = self.power_reference_w(path, row, self.site_arrays)
         self.flows[i] = flow
         self.paths[i] = path
         self.info_buf[i] = 0.0
-        self.info_buf[i, _envcore.I_POWER_REF] = ks[_envcore.KS_POWER_REF]
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
-                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+        self.info_buf[i, I_POWER_REFERENCE_W] = ks[KS_POWER_REFERENCE]
+        env_observe_one(self.kites[i], self.prm, self.surface, self.rows[i], self.modes[i],
+                                 self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     def set_state(self, i: int, x) -> None:
         """Put kite ``i`` (after its reset) in the plant state ``x`` (body velocity, NED position, body
@@ -401,45 +401,46 @@ class KiteBatch:
         if self.flows[i] is None:
             raise ValueError(f"set_state: kite {i} has not been reset")
         x = check_state(x)
-        x[9:13] /= np.linalg.norm(x[9:13])
-        self.kites[i, _envcore.KS_X:_envcore.KS_X + 13] = x
-        self.info_buf[i, _envcore.I_REWARD:_envcore.I_POWER_REF] = 0.0
-        _envcore.env_observe_one(self.kites[i], self.prm, *self.hydro_arrays, self.rows[i], self.modes[i],
-                                 *self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+        q = STATE.slice("quaternion")
+        x[q] /= np.linalg.norm(x[q])
+        self.kites[i, KS_STATE:KS_STATE + STATE_SIZE] = x
+        self.info_buf[i, I_REWARDS_START:I_REWARDS_END] = 0.0
+        env_observe_one(self.kites[i], self.prm, self.surface, self.rows[i], self.modes[i],
+                                 self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
-        kernel = _envcore.env_step_parallel if parallel else _envcore.env_step_serial
-        kernel(actions, self.kites, self.prm, *self.hydro_arrays, self.rows, self.modes, *self.site_arrays, self.ep,
+        kernel = env_step_parallel if parallel else env_step_serial
+        kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
                self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""
-        return (self.kites[0], self.prm, *self.hydro_arrays, self.rows[0], self.modes[0], *self.site_arrays, self.ep,
+        return (self.kites[0], self.prm, self.surface, self.rows[0], self.modes[0], self.site_arrays, self.ep,
                 self.work[0], self.aux[0], self.obs[0], self.info_buf[0])
 
     # --- information ----------------------------------------------------------------------------
     def info(self, i: int) -> dict[str, Any]:
         """The info of kite ``i`` (python scalars), from the row the kernel wrote."""
         row = self.info_buf[i].tolist()
-        out = dict(zip(_envcore.INFO_KEYS, row, strict=False))
-        out["hydro_envelope_exceeded"] = row[_envcore.I_CLAMPED] != 0.0
-        out.update(zip(_envcore.REWARD_KEYS, row[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
-        out["power_reference_w"] = row[_envcore.I_POWER_REF]
-        out["termination_reason"] = _envcore.END_REASONS[self.ends[i]]
-        out["truncation_reason"] = _envcore.TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
+        out = dict(zip(INFO_KEYS, row, strict=False))
+        out["hydro_envelope_exceeded"] = row[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
+        out.update(zip(REWARD_KEYS, row[I_REWARDS_START:I_REWARDS_END], strict=True))
+        out["power_reference_w"] = row[I_POWER_REFERENCE_W]
+        out["termination_reason"] = END_REASONS[self.ends[i]]
+        out["truncation_reason"] = TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
         return out
 
     def infos(self) -> dict[str, np.ndarray]:
         """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
         copy of the rows the kernel wrote (no array is shared with the batch)."""
         columns = self.info_buf.T.copy()               # a key's values contiguous
-        out = dict(zip(_envcore.INFO_KEYS, columns, strict=False))
-        out["hydro_envelope_exceeded"] = columns[_envcore.I_CLAMPED] != 0.0
-        out.update(zip(_envcore.REWARD_KEYS, columns[_envcore.I_REWARD:_envcore.I_POWER_REF], strict=True))
-        out["power_reference_w"] = columns[_envcore.I_POWER_REF]
+        out = dict(zip(INFO_KEYS, columns, strict=False))
+        out["hydro_envelope_exceeded"] = columns[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
+        out.update(zip(REWARD_KEYS, columns[I_REWARDS_START:I_REWARDS_END], strict=True))
+        out["power_reference_w"] = columns[I_POWER_REFERENCE_W]
         out["termination_reason"] = _END_REASONS[self.ends]
-        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == _envcore.END_NONE)).astype(np.intp)]
+        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).astype(np.intp)]
         out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
         return out
 
@@ -447,9 +448,9 @@ class KiteBatch:
         return copy.deepcopy(self.config)
 
 
-_END_REASONS = np.array(_envcore.END_REASONS, dtype=object)
-_TRUNCATION_REASONS = np.array(["", _envcore.TRUNCATION_REASON], dtype=object)
-_INFO_MASK_KEYS = tuple(f"_{k}" for k in (*_envcore.INFO_KEYS, "hydro_envelope_exceeded", *_envcore.REWARD_KEYS,
+_END_REASONS = np.array(END_REASONS, dtype=object)
+_TRUNCATION_REASONS = np.array(["", TRUNCATION_REASON], dtype=object)
+_INFO_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_KEYS, "hydro_envelope_exceeded", *REWARD_KEYS,
                                           "power_reference_w", "termination_reason", "truncation_reason"))
 
 

@@ -8,9 +8,9 @@ from collections import deque
 
 import numpy as np
 
-from kite_env.envs import step_kernel as _envcore
+from kite_env.envs.layout import INFO_KEYS, KS_RUDDER, KS_STATE, KS_STEPS, KS_TIME
 from kite_env.frames import rotation_matrix
-from kite_env.plant import kernel as _core
+from kite_env.plant.layout import A_ELECTRICAL_POWER, A_TENSION, STATE, STATE_SIZE
 
 
 def pyplot():
@@ -72,7 +72,7 @@ class Renderer:
             self.fig.show()
 
     def _trace(self, i: int, x: np.ndarray) -> np.ndarray:
-        step = self.batch.kites[i, _envcore.KS_STEP]
+        step = self.batch.kites[i, KS_STEPS]
         trace = self.traces.setdefault(i, deque(maxlen=int(self.TRACE_S / self.batch.dt)))
         if step <= self.trace_step.get(i, -1.0):            # a new episode since the last frame
             trace.clear()
@@ -83,7 +83,7 @@ class Renderer:
     def _scene(self, i: int) -> None:
         b = self.batch
         flow = b.flows[i]
-        direction = float(b.info_buf[i, _envcore.INFO_KEYS.index("flow_direction_deg")])
+        direction = float(b.info_buf[i, INFO_KEYS.index("flow_direction_deg")])
         key = (i, flow, direction)
         if self._scene_for == key:
             return
@@ -105,10 +105,10 @@ class Renderer:
             return None
         self._scene(i)
         ks = b.kites[i]
-        x = ks[_envcore.KS_X:_envcore.KS_X + 13]
+        x = ks[KS_STATE:KS_STATE + STATE_SIZE]
         tr = self._trace(i, x)
         self.trace_line.set_data_3d(tr[:, 1], tr[:, 0], -tr[:, 2])
-        rot = rotation_matrix(x[9:13])
+        rot = rotation_matrix(x[STATE.slice("quaternion")])
         att = x[3:6] + rot @ b.design.tether.attachment_m
         self.tether_line.set_data_3d([0.0, att[1]], [0.0, att[0]], [0.0, -att[2]])
         scale = 0.08 * b.radius_m              # body axes x (nose), y (starboard), z (tether side)
@@ -116,9 +116,9 @@ class Renderer:
             tip = x[3:6] + scale * (1.0 if k == 0 else 0.6) * rot[:, k]
             line.set_data_3d([x[4], tip[1]], [x[3], tip[0]], [-x[5], -tip[2]])
         aux = b.aux[i]
-        self.text.set_text(f"t = {ks[_envcore.KS_T]:6.1f} s   power {aux[_core.A_POWER] / 1e3:6.0f} kW   "
-                           f"tension {aux[_core.A_TENSION] / 1e3:6.0f} kN   "
-                           f"rudder {math.degrees(ks[_envcore.KS_DELTA]):+5.1f} deg")
+        self.text.set_text(f"t = {ks[KS_TIME]:6.1f} s   power {aux[A_ELECTRICAL_POWER] / 1e3:6.0f} kW   "
+                           f"tension {aux[A_TENSION] / 1e3:6.0f} kN   "
+                           f"rudder {math.degrees(ks[KS_RUDDER]):+5.1f} deg")
         self.fig.canvas.draw()
         if self.mode == "human":
             self.fig.canvas.flush_events()

@@ -9,16 +9,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from kite_env.envs import step_kernel as _envcore
-from kite_env.envs.batch import KiteBatch, default_config, episode_length_kwargs
+from kite_env.envs.batch import KiteBatch, episode_length_kwargs
+from kite_env.envs.config import default_config
+from kite_env.envs.layout import END_NONE, OBS_HIGH, OBS_LOW
 from kite_env.envs.render import Renderer
+from kite_env.envs.step_kernel import env_step_single
 
 
 def observation_space(n: int) -> spaces.Box:
     """The observation space of the first ``n`` entries (18, or 21 with the path features; the
     bounds the kernel clips to)."""
-    return spaces.Box(np.array(_envcore.OBS_LOW[:n], dtype=np.float32),
-                      np.array(_envcore.OBS_HIGH[:n], dtype=np.float32),
+    return spaces.Box(np.array(OBS_LOW[:n], dtype=np.float32),
+                      np.array(OBS_HIGH[:n], dtype=np.float32),
                       dtype=np.float32)
 
 
@@ -196,7 +198,7 @@ class TidalKiteEnv(gym.Env):
 
     ## Arguments
 
-    Keyword arguments override :func:`kite_env.envs.batch.default_config` (nested dicts merge), e.g.
+    Keyword arguments override :func:`kite_env.envs.config.default_config` (nested dicts merge), e.g.
     `gymnasium.make("TidalKite-v0", design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]},
     reward={"scale": "loyd"}, design_overrides={"tether": {"length_m": 100.0}})`; `max_episode_steps`
     sets `episode_length_s` in control periods; `render_mode` is `"rgb_array"` or `"human"`. Unknown
@@ -262,14 +264,14 @@ class TidalKiteEnv(gym.Env):
     def step(self, action):
         if self._step_args is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        reward, end, truncated = _envcore.env_step_single(action_value(action), *self._step_args)
+        reward, end, truncated = env_step_single(action_value(action), *self._step_args)
         b = self.batch
         b.ends[0] = end
         b.truncs[0] = truncated
         info = b.info(0)
         if self.render_mode == "human":
             self.render()
-        return b.obs[0].copy(), reward, end != _envcore.END_NONE, truncated, info
+        return b.obs[0].copy(), reward, end != END_NONE, truncated, info
 
     def render(self):
         if self.render_mode is None:

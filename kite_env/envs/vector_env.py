@@ -10,8 +10,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from kite_env.envs import step_kernel as _envcore
 from kite_env.envs.batch import KiteBatch, episode_length_kwargs
+from kite_env.envs.layout import END_NONE
 from kite_env.envs.render import Renderer
 from kite_env.envs.tidal_kite_env import check_action, observation_space
 
@@ -114,7 +114,7 @@ per kite.
             finally:
                 numba.set_num_threads(caller_threads)
         rewards = b.rewards.copy()
-        terminated = b.ends != _envcore.END_NONE
+        terminated = b.ends != END_NONE
         truncated = b.truncs.copy()
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             if to_reset.any():

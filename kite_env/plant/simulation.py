@@ -20,23 +20,46 @@ from pathlib import Path
 import numpy as np
 
 from kite_env.frames import quaternion_to_euler, rotation_t, sphere_coordinates_t, sphere_rates_t
-from kite_env.plant import kernel as _core
+from kite_env.plant.kernel import rhs
 from kite_env.plant.kite_plant import KitePlant, check_state, loads_dict
+from kite_env.plant.layout import (
+    A_ALPHA,
+    A_APPARENT_SPEED,
+    A_BETA,
+    A_CONTACT_NORMAL,
+    A_DYNAMIC_PRESSURE,
+    A_ELECTRICAL_POWER,
+    A_ENVELOPE_CLAMPED,
+    A_HUB_SPEED,
+    A_RUDDER_INPUT,
+    A_SHAFT_POWER,
+    A_SIZE,
+    A_TENSION,
+    A_TETHER_LENGTH,
+    A_TETHER_RATE,
+    A_TURBINE_THRUST,
+    LOAD_SOURCES,
+    LOADS,
+    STATE,
+    STATE_SIZE,
+    W_RHS_SCRATCH,
+    rk4_work_size,
+)
 
 EVENTS = ("non_finite", "seabed", "surface", "tether_over_breaking_load", "seabed_contact")
 SCALAR_LOADS = {
-    "tension_n": _core.A_TENSION, "tether_length_m": _core.A_LENGTH, "tether_rate_m_s": _core.A_LDOT,
-    "alpha": _core.A_ALPHA, "beta": _core.A_BETA, "speed": _core.A_SPEED, "qbar_pa": _core.A_QBAR,
-    "power_w": _core.A_POWER, "shaft_power_w": _core.A_POWER_SHAFT, "hub_speed_m_s": _core.A_HUB_SPEED,
-    "thrust_n": _core.A_THRUST,
-    "hydro_envelope_exceeded": _core.A_CLAMPED, "rudder_input": _core.A_RUDDER_INPUT,
-    "contact_normal_n": _core.A_CONTACT_NORMAL,
+    "tension_n": A_TENSION, "tether_length_m": A_TETHER_LENGTH, "tether_rate_m_s": A_TETHER_RATE,
+    "alpha": A_ALPHA, "beta": A_BETA, "speed": A_APPARENT_SPEED, "qbar_pa": A_DYNAMIC_PRESSURE,
+    "power_w": A_ELECTRICAL_POWER, "shaft_power_w": A_SHAFT_POWER, "hub_speed_m_s": A_HUB_SPEED,
+    "thrust_n": A_TURBINE_THRUST,
+    "hydro_envelope_exceeded": A_ENVELOPE_CLAMPED, "rudder_input": A_RUDDER_INPUT,
+    "contact_normal_n": A_CONTACT_NORMAL,
 }
 
 
 @dataclass
 class Trajectory:
-    """Time series of a simulation: ``t (n,)``, ``x (n, 13)``, rudder and its command (rad), and
+    """Time series of a simulation: ``t (n,)``, ``x (n, STATE_SIZE)``, rudder and its command (rad), and
     the loads (``aux (n, A_SIZE)`` in the core's layout, exposed by name via :attr:`loads`)."""
 
     t: np.ndarray
@@ -53,10 +76,10 @@ class Trajectory:
     def loads(self) -> dict[str, np.ndarray]:
         out = {name: self.aux[:, k].copy() for name, k in SCALAR_LOADS.items()}
         out["hydro_envelope_exceeded"] = out["hydro_envelope_exceeded"] != 0.0
-        out["flow_ned"] = self.aux[:, _core.A_VC:_core.A_VC + 3].copy()
+        out["flow_ned"] = self.aux[:, LOADS.slice("flow")].copy()
         out["depth_m"] = self.x[:, 5] + self.water_depth_m
         out["height_m"] = -self.x[:, 5]
-        for name, k in _core.LOAD_SOURCES.items():
+        for name, k in LOAD_SOURCES.items():
             out[f"{name}_force_n"] = self.aux[:, k:k + 3].copy()
             out[f"{name}_moment_nm"] = self.aux[:, k + 3:k + 6].copy()
         return out
@@ -64,7 +87,7 @@ class Trajectory:
     @property
     def euler(self) -> np.ndarray:
         """zyx Euler angles (roll, pitch, yaw), rad, shape (n, 3)."""
-        return np.array([quaternion_to_euler(q) for q in self.x[:, 9:13]])
+        return np.array([quaternion_to_euler(q) for q in self.x[:, STATE.slice("quaternion")]])
 
     @property
     def sphere(self) -> dict[str, np.ndarray]:
@@ -72,7 +95,7 @@ class Trajectory:
         fc, fs = math.cos(self.flow_direction_rad), math.sin(self.flow_direction_rad)
         rows = []
         for x in self.x:
-            r = rotation_t(*x[9:13])
+            r = rotation_t(*x[STATE.slice("quaternion")])
             v = (r[0] * x[0] + r[1] * x[1] + r[2] * x[2], r[3] * x[0] + r[4] * x[1] + r[5] * x[2],
                  r[6] * x[0] + r[7] * x[1] + r[8] * x[2])
             rows.append(sphere_coordinates_t(x[3], x[4], x[5], fc, fs) + sphere_rates_t(x[3], x[4], x[5], *v, fc, fs))
@@ -100,7 +123,7 @@ class Trajectory:
         names = (["t_s"]
                  + [f"{n}" for n in ("u", "v", "w", "x", "y", "z", "p", "q", "r", "eta", "eps1", "eps2", "eps3")]
                  + ["rudder_rad", "rudder_cmd_rad"] + list(SCALAR_LOADS) + ["depth_m", "flow_n", "flow_e", "flow_d"])
-        cols = ([self.t] + [self.x[:, i] for i in range(13)] + [self.rudder, self.rudder_cmd]
+        cols = ([self.t] + [self.x[:, i] for i in range(STATE_SIZE)] + [self.rudder, self.rudder_cmd]
                 + [loads[n].astype(float) for n in SCALAR_LOADS] + [loads["depth_m"]]
                 + [loads["flow_ned"][:, i] for i in range(3)])
         with open(path, "w", newline="") as f:
@@ -128,22 +151,22 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
     x = check_state(x0, "x0")
     n = int(round(duration_s / dt))
     ts = np.zeros(n + 1)
-    xs = np.zeros((n + 1, 13))
+    xs = np.zeros((n + 1, STATE_SIZE))
     rud = np.zeros(n + 1)
     cmds = np.zeros(n + 1)
-    aux = np.zeros((n + 1, _core.A_SIZE))
+    aux = np.zeros((n + 1, A_SIZE))
     water = plant.flow.water_depth_m
     breaking = plant.design.tether.breaking_load_n
     counts: dict[str, int] = {}
     events: list[dict] = []
-    scratch = np.zeros(_core.work_size(plant.hydro_arrays[0].shape[0]))
-    xdot = np.empty(13)
+    scratch = np.zeros(rk4_work_size(plant.surface[0].shape[0]))
+    xdot = np.empty(STATE_SIZE)
     delta = float(rudder0_rad)
     last = n
 
     def record(k, t):
-        _core.rhs(t, xs[k], rud[k], plant.prm, *plant.hydro_arrays, *plant.flow_arrays, xdot, aux[k], True,
-                  scratch[_core.W_RK4:])
+        rhs(t, xs[k], rud[k], plant.prm, plant.surface, *plant.flow_arrays, xdot, aux[k], True,
+            scratch[W_RHS_SCRATCH:])
 
     def check(k, t) -> bool:
         found = []
@@ -154,12 +177,12 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
                 found.append(("seabed", f"the kite is {xs[k, 5]:.2f} m below the seabed"))
             if xs[k, 5] + water < 0.0:
                 found.append(("surface", f"the kite is {-(xs[k, 5] + water):.2f} m above the surface"))
-            if aux[k, _core.A_CONTACT_NORMAL] > 0.0:
+            if aux[k, A_CONTACT_NORMAL] > 0.0:
                 found.append(("seabed_contact", f"the kite touches the seabed (normal force "
-                                                f"{aux[k, _core.A_CONTACT_NORMAL] / 1e3:.2f} kN)"))
-            if aux[k, _core.A_TENSION] > breaking:
+                                                f"{aux[k, A_CONTACT_NORMAL] / 1e3:.2f} kN)"))
+            if aux[k, A_TENSION] > breaking:
                 found.append(("tether_over_breaking_load",
-                              f"tension {aux[k, _core.A_TENSION] / 1e3:.0f} kN over the breaking load "
+                              f"tension {aux[k, A_TENSION] / 1e3:.0f} kN over the breaking load "
                               f"{breaking / 1e3:.0f} kN"))
         stop = False
         for kind, msg in found:

@@ -241,8 +241,8 @@ def test_deep_green_is_a_plausible_dg500_class_kite(designs):
 def test_the_env_ends_a_stall_at_the_design_stall_angle(name, designs):
     """The env's stall limit defaults to the design's stall angle (its table's lift maximum); a
     configured angle replaces it."""
-    from kite_env.envs import step_kernel as _envcore
     from kite_env.envs.batch import KiteBatch
+    from kite_env.envs.layout import E_STALL_ALPHA
 
     d = designs[name]
     assert math.radians(10.0) <= d.stall_alpha_rad <= math.radians(25.0)
@@ -250,8 +250,8 @@ def test_the_env_ends_a_stall_at_the_design_stall_angle(name, designs):
     cl = d.hydro.coefficients(alpha, 0.0, d.reference_speed_m_s, 0.0, 0.0)[:, 1]
     assert d.stall_alpha_rad == pytest.approx(alpha[np.argmax(cl)], abs=2 * (alpha[1] - alpha[0]))
     task = "power" if d.turbine.disc_area_m2 > 0 else "track"       # the power task needs a turbine
-    assert KiteBatch(1, design=name, task=task).ep[_envcore.E_STALL_ALPHA] == d.stall_alpha_rad
-    assert KiteBatch(1, design=name, task=task, stall={"alpha_deg": 20.0}).ep[_envcore.E_STALL_ALPHA] == \
+    assert KiteBatch(1, design=name, task=task).ep[E_STALL_ALPHA] == d.stall_alpha_rad
+    assert KiteBatch(1, design=name, task=task, stall={"alpha_deg": 20.0}).ep[E_STALL_ALPHA] == \
         math.radians(20.0)
 
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import kite_env
 from kite_env import TidalKiteEnv, TidalKiteVectorEnv
-from kite_env.envs.step_kernel import END_REASONS
+from kite_env.envs.layout import END_REASONS
 
 CALM = {"flow": {"speed_m_s": 1.6, "direction_deg": 70.0, "water_depth_m": 110.0, "turbulence_intensity": 0.0,
                  "turbulence_time_s": 10.0, "shear_exponent": 0.0}, "start_depth_m": 55.0}

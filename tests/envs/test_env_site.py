@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kite_env import TidalKiteEnv, TidalKiteVectorEnv
-from kite_env.envs.step_kernel import O_FLOW_SPEED
+from kite_env.envs.layout import O_FLOW_SPEED
 from tests import sites
 
 TIMES = np.arange(0.0, 7201.0, 600.0)

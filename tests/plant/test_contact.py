@@ -11,8 +11,8 @@ from kite_env import KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import configs_dir
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.frames import euler_to_quaternion, rotation_matrix
-from kite_env.plant import kernel as _core
 from kite_env.plant.contact import ContactSpec, geometry_points
+from kite_env.plant.layout import P_CONTACT_ON
 
 
 def lowest_height(points, x):
@@ -173,8 +173,8 @@ def test_flying_square_lands_on_the_seabed_takes_off_and_flies_again_after_slack
 
 
 def test_the_env_has_no_seabed_contact_and_the_plant_has():
-    assert TidalKiteEnv().batch.prm[_core.P_F_CONTACT] == 0.0
-    assert KitePlant("deep_green").prm[_core.P_F_CONTACT] == 1.0
+    assert TidalKiteEnv().batch.prm[P_CONTACT_ON] == 0.0
+    assert KitePlant("deep_green").prm[P_CONTACT_ON] == 1.0
 
 
 @pytest.mark.parametrize("section, match", [

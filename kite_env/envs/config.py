@@ -1,0 +1,80 @@
+"""The environment's configuration: :func:`default_config`, the declarative defaults of
+``TidalKite-v0`` (also :meth:`TidalKiteEnv.default_config`), and the tables that say which parts
+of it are drawn, fixed or free. Units are in the comments: SI, angles in degrees.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def default_config() -> dict[str, Any]:
+    """The declarative defaults of ``TidalKite-v0``; ranges are ``[low, high]`` drawn uniformly at
+    each reset, ``None`` means "scaled to the design" as noted."""
+    return {
+        "design": "deep_green",            # name or path of a design, or a KiteDesign
+        "design_overrides": {},            # KiteDesign fields to replace, e.g. {"tether": {"length_m": 100.0}}
+        "task": "power",                   # "power" (electric power; needs a turbine) or "track" (the reference eight)
+        "control_period_s": 0.1,           # s, one env step
+        "episode_length_s": 300.0,         # s, truncation (the one episode length; max_episode_steps = this / period)
+        "flow": {
+            "speed_m_s": [1.0, 2.5],       # m/s, surface speed
+            "direction_deg": [0.0, 360.0], # deg, towards; the observation is flow-relative
+            "turbulence_intensity": [0.0, 0.1],
+            "turbulence_time_s": [5.0, 20.0],   # s, integral time scale
+            "shear_exponent": [0.0, 0.143],     # power-law exponent (1/7 at most)
+            "water_depth_m": None,         # m; None: [0.8, 1.05] x the tether sphere radius
+            "site": None,                  # a site (name in configs/sites/, path of its TOML, or a Site):
+                                           # its record replaces speed, direction, shear and water depth
+            "site_time_s": None,           # s, the record's time at the episode's start; None: the
+                                           # record's first time to its last minus the episode length
+        },
+        "start_depth_m": None,             # m below the surface; None: start height [0.35, 0.55] x radius
+        "limits": {
+            "surface_m": None,             # m, least depth below the surface; None: half the span
+            "seabed_m": None,              # m, least height above the seabed; None: 0.07 x radius
+            "margin_m": None,              # m, width of the penalised zone inside each limit; None: 0.09 x radius
+            "twist_turns": 2.0,            # turns of net tether twist (loops one way) that end the episode
+        },
+        "stall": {
+            "alpha_deg": None,             # |alpha| beyond this (deg; None: the design's stall angle,
+                                           # KiteDesign.stall_alpha_rad, its table's lift maximum) ...
+            "speed_ratio": 1.0,            # ... or apparent speed below this times the flow speed ...
+            "time_s": 3.0,                 # ... for this long ends the episode
+        },
+        "reward": {
+            "power": 1.0,                  # x electrical power / the power scale (task "power")
+            "scale": "rated",              # power scale: "rated" power, or "loyd": Loyd's limit of the episode's flow
+            "track": 1.0,                  # x exp(-(d/sigma)^2) (1 + cos(course error))/2 (task "track")
+            "track_sigma_deg": 3.0,        # deg
+            "depth_margin": 1.0,           # x ((zone - margin)/zone)^2 inside each limit's zone
+            "over_tension": 1.0,           # x ((T/T_break - f)/(1 - f))^2 above the fraction f
+            "tension_fraction": 0.8,
+            "rudder_rate": 0.02,           # x (rudder rate / max rate)^2
+            "envelope": 0.3,               # per step outside the hydrodynamic table (the model is not valid there)
+            "termination": 10.0,           # once, when the episode terminates
+        },
+        "observation": {
+            "path": False,                 # the track task's path features (obs 18-20) in the task power too
+        },
+        "path": {                          # the reference figure eight (task "track", benchmark path error)
+            "width_deg": 60.0,             # azimuth span, deg
+            "height_deg": 24.0,            # elevation span, deg (reduced to fit between the limits)
+            "placement": "low",            # "low": lowest point on the floor of the band; "centre"
+        },
+    }
+
+
+# the drawn flow quantities: config key -> (TidalFlow keyword, allowed range)
+FLOW_RANGES = {
+    "speed_m_s": ("speed", 0.0, 5.0), "direction_deg": ("direction_deg", -360.0, 720.0),
+    "turbulence_intensity": ("turbulence_intensity", 0.0, 0.5),
+    "turbulence_time_s": ("turbulence_time_s", 0.1, 3600.0), "shear_exponent": ("shear_exponent", 0.0, 1.0),
+    "water_depth_m": ("water_depth_m", 5.0, 1000.0),
+}
+# TidalFlow keywords the env never draws (a reset's options may set them; TidalFlow checks them)
+FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
+              "shear_reference_height_m", "seed")
+RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
+FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
+POWER_SCALES = ("rated", "loyd")
