@@ -60,7 +60,7 @@ from kite_env.envs.layout import (
 )
 from kite_env.envs.step_kernel import env_observe_one, env_step_parallel, env_step_serial, step_work_size
 from kite_env.flow.site import resolve_site
-from kite_env.flow.tidal_flow import F_SITE, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
+from kite_env.flow.tidal_flow import F_SITE_INDEX, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
 from kite_env.flow.turbulence import MODE_ROWS, N_MODES
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.plant.layout import A_SIZE, STATE, STATE_SIZE, X_QUATERNION
@@ -373,7 +373,7 @@ class KiteBatch:
         flow, depth = sc["flow"], sc["depth"]
         row, modes, *_ = flow.arrays()
         self.rows[i] = row
-        self.rows[i, F_SITE] = -1.0 if sc["site"] is None else self.site_index(sc["site"])
+        self.rows[i, F_SITE_INDEX] = -1.0 if sc["site"] is None else self.site_index(sc["site"])
         row = self.rows[i]
         self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)

@@ -100,7 +100,7 @@ from kite_env.envs.layout import (
     OBS_HIGH,
     OBS_LOW,
 )
-from kite_env.flow.tidal_flow import F_DEPTH, mean_flow_t
+from kite_env.flow.tidal_flow import F_WATER_DEPTH, mean_flow_t
 from kite_env.frames import rotation_t, sphere_coordinates_t, sphere_rates_t, wrap_angle
 from kite_env.plant.kernel import actuated_step_at, rhs
 from kite_env.plant.layout import (
@@ -157,7 +157,7 @@ def observe(ks, aux, prm, row, site, ep, obs, info, just_reset):
     vz = r20 * u + r21 * v + r22 * w
     az, el, radius = sphere_coordinates_t(pn, pe, pd, fc, fs)
     az_rate, el_rate, course = sphere_rates_t(pn, pe, pd, vx, vy, vz, fc, fs)
-    water = row[F_DEPTH]
+    water = row[F_WATER_DEPTH]
     depth = pd + water
     height = -pd
     obs[O_AZIMUTH] = az

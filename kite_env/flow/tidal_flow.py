@@ -40,21 +40,64 @@ from numba import njit
 
 from kite_env._config import check_number
 from kite_env._numba import JIT
+from kite_env._numba.layout import Layout
 from kite_env.flow.site import SiteTable
 from kite_env.flow.turbulence import SCRATCH_SIZE, draw_modes, empty_modes, mode_sum_t
 
-# Layout of a flow's parameter row (what the compiled plant sees, one row per kite).
-F_MEAN, F_AMP, F_OMEGA, F_PHASE = 0, 1, 2, 3
-F_FLOOD_C, F_FLOOD_S, F_EBB_C, F_EBB_S = 4, 5, 6, 7
-F_SHEAR, F_HREF, F_DEPTH, F_TI = 8, 9, 10, 11
-F_SITE = 12
-# the tide's |s| integral (for the advection): phases of its up and down zero crossings, the
-# integrals over a positive half and a whole period (in phase), its value at t = 0; 0 crossings -> -1
-F_TIDE_UP, F_TIDE_DOWN, F_TIDE_POS, F_TIDE_PERIOD, F_TIDE_AT_0 = 13, 14, 15, 16, 17
-F_TIDE_COS0 = 18      # cos(phase)
-F_AMP2, F_OMEGA2, F_PHASE2 = 19, 20, 21      # the second tidal constituent (S2: spring-neap)
-F_SITE_T0 = 22        # a site table's record time at t = 0, s
-FLOW_ROW_SIZE = 23
+# The flow's parameter row: what the compiled plant sees of a flow, one row per kite (kite_env._numba.layout;
+# @njit kernels compile the offsets in)
+FLOW_ROW = Layout(
+    ("mean_speed", 1, "tidal speed's mean (surface), m/s, signed"),
+    ("amplitude", 1, "first constituent's amplitude (M2), m/s"),
+    ("angular_frequency", 1, "its 2 pi / period, rad/s"),
+    ("phase", 1, "its phase, rad"),
+    ("flood_cos", 1, "cos of the flood direction (towards, from north)"),
+    ("flood_sin", 1, "sin of the flood direction"),
+    ("ebb_cos", 1, "cos of the ebb direction"),
+    ("ebb_sin", 1, "sin of the ebb direction"),
+    ("shear_exponent", 1, "power-law exponent of the shear"),
+    ("shear_reference_height", 1, "height above the seabed where the shear factor is 1, m"),
+    ("water_depth", 1, "m"),
+    ("turbulence_intensity", 1, "of the longitudinal component, a fraction of the local mean speed"),
+    ("site_index", 1, "index of the site record in the site arrays; -1: none (tide and shear)"),
+    # the tide's |s| integral (for the advection): phases of its up and down zero crossings, the
+    # integrals over a positive half and a whole period (in phase), its value at t = 0
+    ("tide_up_crossing", 1, "phase of the speed's up zero crossing, rad"),
+    ("tide_down_crossing", 1, "phase of its down zero crossing, rad"),
+    ("tide_positive_half_integral", 1, "int |s| dphase over the positive half"),
+    ("tide_period_integral", 1, "int |s| dphase over a period; -1: the speed keeps its sign"),
+    ("tide_integral_at_0", 1, "the |s| integral's value at t = 0"),
+    ("cos_phase", 1, "cos of the first constituent's phase"),
+    ("amplitude_2", 1, "second constituent's amplitude (S2: spring-neap), m/s"),
+    ("angular_frequency_2", 1, "its 2 pi / period, rad/s"),
+    ("phase_2", 1, "its phase, rad"),
+    ("site_start_time", 1, "the site record's time at t = 0, s"),
+)
+F_MEAN_SPEED = FLOW_ROW["mean_speed"]
+F_AMPLITUDE = FLOW_ROW["amplitude"]
+F_ANGULAR_FREQUENCY = FLOW_ROW["angular_frequency"]
+F_PHASE = FLOW_ROW["phase"]
+F_FLOOD_COS = FLOW_ROW["flood_cos"]
+F_FLOOD_SIN = FLOW_ROW["flood_sin"]
+F_EBB_COS = FLOW_ROW["ebb_cos"]
+F_EBB_SIN = FLOW_ROW["ebb_sin"]
+F_SHEAR_EXPONENT = FLOW_ROW["shear_exponent"]
+F_SHEAR_REFERENCE_HEIGHT = FLOW_ROW["shear_reference_height"]
+F_WATER_DEPTH = FLOW_ROW["water_depth"]
+F_TURBULENCE_INTENSITY = FLOW_ROW["turbulence_intensity"]
+F_SITE_INDEX = FLOW_ROW["site_index"]
+F_TIDE_UP_CROSSING = FLOW_ROW["tide_up_crossing"]
+F_TIDE_DOWN_CROSSING = FLOW_ROW["tide_down_crossing"]
+F_TIDE_POSITIVE_HALF_INTEGRAL = FLOW_ROW["tide_positive_half_integral"]
+F_TIDE_PERIOD_INTEGRAL = FLOW_ROW["tide_period_integral"]
+F_TIDE_INTEGRAL_AT_0 = FLOW_ROW["tide_integral_at_0"]
+F_COS_PHASE = FLOW_ROW["cos_phase"]
+F_AMPLITUDE_2 = FLOW_ROW["amplitude_2"]
+F_ANGULAR_FREQUENCY_2 = FLOW_ROW["angular_frequency_2"]
+F_PHASE_2 = FLOW_ROW["phase_2"]
+F_SITE_START_TIME = FLOW_ROW["site_start_time"]
+FLOW_ROW_SIZE = FLOW_ROW.size
+FLOW_ROW.check_bound(globals(), "F_")
 
 TURBULENCE_RATIOS = (1.0, 0.75, 0.56)
 MIN_HEIGHT_M = 0.5
@@ -110,7 +153,7 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     ``h = -z`` above the seabed, the speed and the unit direction (ec, es) with their derivatives,
     the height held within [MIN_HEIGHT_M, depth], the shear factor and its derivative in height.
     """
-    depth = row[F_DEPTH]
+    depth = row[F_WATER_DEPTH]
     h = -z
     shear_active = 1.0
     if h < MIN_HEIGHT_M:
@@ -119,17 +162,17 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     elif h > depth:
         h = depth
         shear_active = 0.0
-    alpha = row[F_SHEAR]
+    alpha = row[F_SHEAR_EXPONENT]
     if alpha != 0.0:
-        shear = (h / row[F_HREF]) ** alpha
+        shear = (h / row[F_SHEAR_REFERENCE_HEIGHT]) ** alpha
         dshear = shear_active * alpha * shear / h
     else:
         shear = 1.0
         dshear = 0.0
-    site = int(row[F_SITE])
+    site = int(row[F_SITE_INDEX])
     ec_t = es_t = ec_h = es_h = 0.0
     if site >= 0:
-        vn, ve, vn_t, ve_t, vn_h, ve_h = _site_mean(site_v, site_t, site_h, site, t + row[F_SITE_T0], h)
+        vn, ve, vn_t, ve_t, vn_h, ve_h = _site_mean(site_v, site_t, site_h, site, t + row[F_SITE_START_TIME], h)
         speed = math.sqrt(vn * vn + ve * ve)
         if speed > 1e-9:
             ec, es = vn / speed, ve / speed
@@ -138,18 +181,19 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
             ec_t, es_t = (vn_t - ec * speed_t) / speed, (ve_t - es * speed_t) / speed
             ec_h, es_h = (vn_h - ec * speed_h) / speed, (ve_h - es * speed_h) / speed
         else:
-            ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
+            ec, es = row[F_FLOOD_COS], row[F_FLOOD_SIN]
             speed_t = 0.0
             speed_h = 0.0
     else:                                           # the direction is fixed between the tides
-        ph = row[F_OMEGA] * t + row[F_PHASE]
-        ph2 = row[F_OMEGA2] * t + row[F_PHASE2]
-        s = row[F_MEAN] + row[F_AMP] * math.sin(ph) + row[F_AMP2] * math.sin(ph2)
-        s_t = row[F_AMP] * row[F_OMEGA] * math.cos(ph) + row[F_AMP2] * row[F_OMEGA2] * math.cos(ph2)
+        ph = row[F_ANGULAR_FREQUENCY] * t + row[F_PHASE]
+        ph2 = row[F_ANGULAR_FREQUENCY_2] * t + row[F_PHASE_2]
+        s = row[F_MEAN_SPEED] + row[F_AMPLITUDE] * math.sin(ph) + row[F_AMPLITUDE_2] * math.sin(ph2)
+        s_t = (row[F_AMPLITUDE] * row[F_ANGULAR_FREQUENCY] * math.cos(ph)
+               + row[F_AMPLITUDE_2] * row[F_ANGULAR_FREQUENCY_2] * math.cos(ph2))
         if s >= 0.0:
-            ec, es = row[F_FLOOD_C], row[F_FLOOD_S]
+            ec, es = row[F_FLOOD_COS], row[F_FLOOD_SIN]
         else:
-            ec, es = row[F_EBB_C], row[F_EBB_S]
+            ec, es = row[F_EBB_COS], row[F_EBB_SIN]
             s, s_t = -s, -s_t
         speed = s * shear
         speed_t = s_t * shear
@@ -208,17 +252,17 @@ def _site_advection(site_v, site_t, site_h, k, t0, t, h):
 
 @njit(**JIT)
 def _abs_tide_integral(theta, row):
-    """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP`` to ``theta`` (a tide whose
+    """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP_CROSSING`` to ``theta`` (a tide whose
     speed changes sign): whole periods, then the positive part and the negative part."""
-    m, amp = row[F_MEAN], row[F_AMP]
-    up, down = row[F_TIDE_UP], row[F_TIDE_DOWN]
+    m, amp = row[F_MEAN_SPEED], row[F_AMPLITUDE]
+    up, down = row[F_TIDE_UP_CROSSING], row[F_TIDE_DOWN_CROSSING]
     turns = math.floor((theta - up) / (2.0 * math.pi))
     r = theta - up - 2.0 * math.pi * turns
     if r <= down - up:
         part = m * r - amp * (math.cos(theta) - math.cos(up))
     else:
-        part = row[F_TIDE_POS] - (m * (up + r - down) - amp * (math.cos(theta) - math.cos(down)))
-    return turns * row[F_TIDE_PERIOD] + part
+        part = row[F_TIDE_POSITIVE_HALF_INTEGRAL] - (m * (up + r - down) - amp * (math.cos(theta) - math.cos(down)))
+    return turns * row[F_TIDE_PERIOD_INTEGRAL] + part
 
 
 @njit(**JIT)
@@ -226,32 +270,32 @@ def tide_advection_t(t, row):
     """``(int_0^t s+ dt, int_0^t s- dt)``: the water's travel towards the flood and towards the ebb
     direction since t = 0, per unit shear factor (``s+``, ``s-`` the positive and negative parts
     of the tidal speed)."""
-    m, amp, omega = row[F_MEAN], row[F_AMP], row[F_OMEGA]
+    m, amp, omega = row[F_MEAN_SPEED], row[F_AMPLITUDE], row[F_ANGULAR_FREQUENCY]
     signed = m * t
     if amp != 0.0:
-        signed -= amp / omega * (math.cos(omega * t + row[F_PHASE]) - row[F_TIDE_COS0])
-    amp2 = row[F_AMP2]
+        signed -= amp / omega * (math.cos(omega * t + row[F_PHASE]) - row[F_COS_PHASE])
+    amp2 = row[F_AMPLITUDE_2]
     if amp2 != 0.0:
         # a second constituent: its ebb flows opposite to its flood (TidalFlow checks it), so the
         # displacement is the signed integral along the flood direction, whatever the sign changes
-        omega2, phase2 = row[F_OMEGA2], row[F_PHASE2]
+        omega2, phase2 = row[F_ANGULAR_FREQUENCY_2], row[F_PHASE_2]
         signed -= amp2 / omega2 * (math.cos(omega2 * t + phase2) - math.cos(phase2))
         return 0.5 * signed, -0.5 * signed
-    if row[F_TIDE_PERIOD] < 0.0:                   # the speed keeps its sign
+    if row[F_TIDE_PERIOD_INTEGRAL] < 0.0:                   # the speed keeps its sign
         travel = signed if m >= 0.0 else -signed
     else:
-        travel = (_abs_tide_integral(omega * t + row[F_PHASE], row) - row[F_TIDE_AT_0]) / omega
+        travel = (_abs_tide_integral(omega * t + row[F_PHASE], row) - row[F_TIDE_INTEGRAL_AT_0]) / omega
     return 0.5 * (travel + signed), 0.5 * (travel - signed)
 
 
 @njit(**JIT)
 def _advection(t, h, shear, dshear, row, site_v, site_t, site_h):
     """:func:`advection_t` at the held height ``h`` with the shear factor and its derivative."""
-    if int(row[F_SITE]) >= 0:
-        return _site_advection(site_v, site_t, site_h, int(row[F_SITE]), row[F_SITE_T0], t, h)
+    if int(row[F_SITE_INDEX]) >= 0:
+        return _site_advection(site_v, site_t, site_h, int(row[F_SITE_INDEX]), row[F_SITE_START_TIME], t, h)
     flood, ebb = tide_advection_t(t, row)
-    xn = flood * row[F_FLOOD_C] + ebb * row[F_EBB_C]
-    xe = flood * row[F_FLOOD_S] + ebb * row[F_EBB_S]
+    xn = flood * row[F_FLOOD_COS] + ebb * row[F_EBB_COS]
+    xe = flood * row[F_FLOOD_SIN] + ebb * row[F_EBB_SIN]
     return shear * xn, shear * xe, dshear * xn, dshear * xe
 
 
@@ -278,7 +322,7 @@ def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, 
     ae = ve_t + ve_h * hdot
     vd = 0.0
     ad = 0.0
-    ti = row[F_TI]
+    ti = row[F_TURBULENCE_INTENSITY]
     if ti > 0.0:
         xn, xe, xn_h, xe_h = _advection(t, h, shear, dshear, row, site_v, site_t, site_h)
         # the frozen coordinates and their rate along the path: p_dot - U - X_h h_dot
@@ -395,32 +439,32 @@ class TidalFlow:
     def _make_row(self) -> np.ndarray:
         row = np.zeros(FLOW_ROW_SIZE)
         m, amp = self.speed, self.amplitude
-        row[F_MEAN] = m
-        row[F_AMP] = amp
-        row[F_OMEGA] = 2.0 * math.pi / self.period_s
+        row[F_MEAN_SPEED] = m
+        row[F_AMPLITUDE] = amp
+        row[F_ANGULAR_FREQUENCY] = 2.0 * math.pi / self.period_s
         row[F_PHASE] = math.radians(self.phase_deg)
-        row[F_AMP2] = self.s2_amplitude
-        row[F_OMEGA2] = 2.0 * math.pi / self.s2_period_s
-        row[F_PHASE2] = math.radians(self.s2_phase_deg)
+        row[F_AMPLITUDE_2] = self.s2_amplitude
+        row[F_ANGULAR_FREQUENCY_2] = 2.0 * math.pi / self.s2_period_s
+        row[F_PHASE_2] = math.radians(self.s2_phase_deg)
         fl, eb = math.radians(self.direction_deg), math.radians(self.ebb_direction_deg)
-        row[F_FLOOD_C], row[F_FLOOD_S] = math.cos(fl), math.sin(fl)
-        row[F_EBB_C], row[F_EBB_S] = math.cos(eb), math.sin(eb)
-        row[F_SHEAR] = self.shear_exponent
-        row[F_HREF] = self.shear_reference_height_m
-        row[F_DEPTH] = self.water_depth_m
-        row[F_TI] = self.turbulence_intensity
-        row[F_SITE] = 0.0 if self.site is not None else -1.0
-        row[F_SITE_T0] = self.site_start_s
+        row[F_FLOOD_COS], row[F_FLOOD_SIN] = math.cos(fl), math.sin(fl)
+        row[F_EBB_COS], row[F_EBB_SIN] = math.cos(eb), math.sin(eb)
+        row[F_SHEAR_EXPONENT] = self.shear_exponent
+        row[F_SHEAR_REFERENCE_HEIGHT] = self.shear_reference_height_m
+        row[F_WATER_DEPTH] = self.water_depth_m
+        row[F_TURBULENCE_INTENSITY] = self.turbulence_intensity
+        row[F_SITE_INDEX] = 0.0 if self.site is not None else -1.0
+        row[F_SITE_START_TIME] = self.site_start_s
         if amp > abs(m):
             # zero crossings of m + A sin(th): up at asin(-m/A), down at pi minus it
             up = math.asin(-m / amp)
-            row[F_TIDE_UP], row[F_TIDE_DOWN] = up, math.pi - up
-            row[F_TIDE_POS] = m * (math.pi - 2.0 * up) + 2.0 * amp * math.cos(up)
-            row[F_TIDE_PERIOD] = 4.0 * amp * math.cos(up) - 4.0 * m * up
-            row[F_TIDE_AT_0] = _abs_tide_integral(row[F_PHASE], row)
+            row[F_TIDE_UP_CROSSING], row[F_TIDE_DOWN_CROSSING] = up, math.pi - up
+            row[F_TIDE_POSITIVE_HALF_INTEGRAL] = m * (math.pi - 2.0 * up) + 2.0 * amp * math.cos(up)
+            row[F_TIDE_PERIOD_INTEGRAL] = 4.0 * amp * math.cos(up) - 4.0 * m * up
+            row[F_TIDE_INTEGRAL_AT_0] = _abs_tide_integral(row[F_PHASE], row)
         else:
-            row[F_TIDE_PERIOD] = -1.0
-        row[F_TIDE_COS0] = math.cos(row[F_PHASE])
+            row[F_TIDE_PERIOD_INTEGRAL] = -1.0
+        row[F_COS_PHASE] = math.cos(row[F_PHASE])
         return row
 
     def arrays(self):
