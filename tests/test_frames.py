@@ -15,6 +15,7 @@ from kite_env.frames import (
     sphere_coordinates,
     sphere_position,
     sphere_rates_t,
+    wrap_angle,
 )
 
 
@@ -93,3 +94,10 @@ def test_sphere_rates_match_finite_differences(rng):
         assert el_rate == pytest.approx((e1 - e0) / (2 * h), rel=1e-6, abs=1e-9)
         # course: 0 = towards increasing elevation, +90 deg towards increasing azimuth
         assert math.atan2(az_rate * math.cos(el), el_rate) == pytest.approx(course, abs=1e-9)
+
+
+def test_wrap_angle_is_atan2_of_sine_and_cosine_to_the_bit():
+    """The compiled wrap gives exactly what ``atan2(sin a, cos a)`` written out gives."""
+    for a in np.random.default_rng(0).uniform(-40.0, 40.0, 2000).tolist() + [0.0, math.pi, -math.pi, 1e-300]:
+        assert wrap_angle(a) == math.atan2(math.sin(a), math.cos(a))
+        assert -math.pi <= wrap_angle(a) <= math.pi

@@ -1,5 +1,7 @@
 """The plant: the compiled right-hand side and RK4 batched over kites (:mod:`kite_env.plant.kernel`),
-its component models (rotor, tether, seabed contact), the plant object and closed-loop simulation."""
+its force blocks (:mod:`.forces`), the layouts of its flat vectors (:mod:`.layout`), the design's
+parameter vector (:mod:`.parameters`), the substep rule's measurement (:mod:`.substeps`), its
+component models (rotor, tether, seabed contact), the plant object and closed-loop simulation."""
 
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, initial_state
 from kite_env.plant.simulation import Trajectory, simulate

@@ -60,7 +60,9 @@ def test_an_edit_in_a_kernel_module_empties_every_cache(package, module):
 def test_the_kernel_modules_are_found():
     names = {p.relative_to(_cache.PACKAGE_DIR).as_posix() for p in _cache.kernel_sources()}
     assert {"plant/kernel.py", "envs/step_kernel.py", "flow/tidal_flow.py", "flow/turbulence.py", "hydro/surface.py",
-            "plant/contact.py", "_numba/simd.py"} <= names
+            "plant/contact.py", "_numba/simd.py", "plant/forces.py",
+            # the layouts' offsets are compiled into kernels of other modules: their sources count too
+            "plant/layout.py", "envs/layout.py", "_numba/layout.py"} <= names
     assert "envs/tidal_kite_env.py" not in names          # no kernels: editing it keeps the cache
 
 

@@ -9,9 +9,9 @@ import pytest
 
 from kite_env import KitePlant, TidalFlow, load_design, simulate
 from kite_env._config import configs_dir
+from kite_env.design.contact_points import ContactSpec, geometry_points
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.frames import euler_to_quaternion, rotation_matrix
-from kite_env.plant.contact import ContactSpec, geometry_points
 from kite_env.plant.layout import P_CONTACT_ON
 
 
