@@ -57,6 +57,7 @@ from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.envs.batch import FREE_CONFIG_KEYS, depth_limits, reference_path
 from kite_env.envs.config import default_config as env_default_config
 from kite_env.envs.figure_eight import FigureEight, closest_point_t, great_circle_t, lemniscate_t
+from kite_env.frames import wrap_angle
 
 FLY_RIGHT, TURN_RIGHT, FLY_LEFT, TURN_LEFT = 0, 1, 2, 3
 # per-env memory
@@ -245,7 +246,7 @@ class FigureEightController(Agent):
     def _pid(self, m, err, dt, omega_ff=0.0):
         """Desired turn rate from the course error, with conditional integration (anti-windup)."""
         c = self.config
-        derr = 0.0 if math.isnan(m[M_ERR]) else math.atan2(math.sin(err - m[M_ERR]), math.cos(err - m[M_ERR])) / dt
+        derr = 0.0 if math.isnan(m[M_ERR]) else wrap_angle(err - m[M_ERR]) / dt
         m[M_ERR] = err
         omega = omega_ff + c["kp"] * err + c["ki"] * m[M_INT] + c["kd"] * derr
         if abs(omega) < self._omega_max or omega * err < 0.0:
@@ -261,7 +262,7 @@ class FigureEightController(Agent):
         ds = math.radians(c["lookahead_deg"]) / max(math.hypot(dl * math.cos(phi), dp), 1e-6)
         lam_a, phi_a, _, _ = lemniscate_t(s - ds, *params)       # backwards: down through the centre
         _, chi_d = great_circle_t(az, el, lam_a, phi_a)
-        return self._pid(m, math.atan2(math.sin(chi_d - course), math.cos(chi_d - course)), dt)
+        return self._pid(m, wrap_angle(chi_d - course), dt)
 
     def _attractor(self, m, az, el, course, v_g, dt):
         c = self.config
@@ -277,7 +278,7 @@ class FigureEightController(Agent):
         elif phase in (TURN_RIGHT, TURN_LEFT):
             target = -aim_az if phase == TURN_RIGHT else aim_az
             _, next_course = great_circle_t(az, el, target, aim_el)
-            gap = math.atan2(math.sin(next_course - course), math.cos(next_course - course))
+            gap = wrap_angle(next_course - course)
             # up-loops: the right turn lowers the course (gap closes from below), the left raises it
             if abs(gap) < math.radians(c["turn_exit_deg"]):
                 phase = FLY_LEFT if phase == TURN_RIGHT else FLY_RIGHT
@@ -287,7 +288,7 @@ class FigureEightController(Agent):
         if phase in (FLY_RIGHT, FLY_LEFT):
             target = aim_az if phase == FLY_RIGHT else -aim_az
             _, chi_d = great_circle_t(az, el, target, aim_el)
-            return self._pid(m, math.atan2(math.sin(chi_d - course), math.cos(chi_d - course)), dt)
+            return self._pid(m, wrap_angle(chi_d - course), dt)
         # the commanded turn: course rate v_g / (R rho), lowering the course at the right end
         rate = v_g / (self.radius * math.radians(c["turn_radius_deg"]))
         return -rate if phase == TURN_RIGHT else rate

@@ -36,7 +36,7 @@ import math
 from agents.controllers.baseline import baseline_config
 from kite_env._config import check_number, merge_config
 from kite_env.design.kite_design import KiteDesign, load_design
-from kite_env.frames import rotation_t, sphere_rates_t
+from kite_env.frames import rotation_t, sphere_rates_t, wrap_angle
 
 
 class SeabedParking:
@@ -94,6 +94,6 @@ class SeabedParking:
              r[6] * x[0] + r[7] * x[1] + r[8] * x[2])
         _, _, course = sphere_rates_t(x[3], x[4], x[5], *v, fc, fs)
         target = math.copysign(self.level_course, math.sin(course))
-        error = math.atan2(math.sin(target - course), math.cos(target - course))
+        error = wrap_angle(target - course)
         limit = self.authority * self.design.rudder.max_deflection_rad
         return min(max(self.c0 - self.kp * error / (self.c1 * speed), -limit), limit)

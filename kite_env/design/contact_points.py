@@ -15,7 +15,6 @@ import numpy as np
 
 from kite_env._config import check_array, check_number, check_positive
 from kite_env.design.geometry import naca_thickness
-from kite_env.frames import rotation_matrix
 
 MAX_POINTS = 64
 DEFAULT_DAMPING_RATIO = 0.5        # restitution exp(-zeta pi / sqrt(1 - zeta^2)) = 0.16: a soft, sandy bed
@@ -156,11 +155,3 @@ def contact_from_config(cfg: dict, design) -> ContactSpec:
     spec = ContactSpec(body, omega**2 * m_normal, 2.0 * zeta * omega * m_normal, 2.0 * zeta * omega * m_any, mu)
     spec.validate()
     return spec
-
-
-def clearance_m(spec: ContactSpec, x) -> np.ndarray:
-    """Height (m) of the lowest contact point above the seabed for a state (13,) or states (n, 13);
-    negative where the kite penetrates the seabed."""
-    xs = np.atleast_2d(np.asarray(x, dtype=float))
-    out = np.array([-(s[5] + float(np.max((rotation_matrix(s[9:13]) @ spec.points_m.T)[2]))) for s in xs])
-    return out if np.ndim(x) == 2 else out[0]

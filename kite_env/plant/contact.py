@@ -119,6 +119,3 @@ def pack_contact(spec: ContactSpec) -> np.ndarray:
                             spec.slip_damping_n_s_per_m])
     block[C_POINTS:C_POINTS + C_STRIDE * n] = rows.ravel()
     return block
-
-
-

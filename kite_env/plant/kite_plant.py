@@ -15,7 +15,7 @@ from numba import njit
 from kite_env._numba import JIT
 from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.flow.tidal_flow import TidalFlow
-from kite_env.frames import euler_to_quaternion_t, rotation_t
+from kite_env.frames import euler_to_quaternion_t, rotation_matrix, rotation_t
 from kite_env.plant import substeps
 from kite_env.plant.kernel import actuated_step_one, apparent_speed_t, plant_step_one, rhs, substeps_t
 from kite_env.plant.layout import (
@@ -286,3 +286,13 @@ def loads_dict(aux: np.ndarray, x: np.ndarray, water_depth_m: float) -> dict:
     out["inertial"] = {"force_n": aux[A_INERTIAL:A_INERTIAL + 3].copy(),
                        "moment_nm": aux[A_INERTIAL + 3:A_INERTIAL + 6].copy()}
     return out
+
+
+def clearance_m(spec, x) -> np.ndarray:
+    """Height (m) of the lowest contact point above the seabed for a state (STATE_SIZE,) or states
+    (n, STATE_SIZE);
+    negative where the kite penetrates the seabed."""
+    xs = np.atleast_2d(np.asarray(x, dtype=float))
+    out = np.array([-(s[X_POSITION + 2] + float(np.max((rotation_matrix(s[X_QUATERNION:X_QUATERNION + 4])
+                                                         @ spec.points_m.T)[2]))) for s in xs])
+    return out if np.ndim(x) == 2 else out[0]
