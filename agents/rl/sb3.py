@@ -28,7 +28,7 @@ INFERENCE_OBJECTS = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_r
 
 
 def algorithm_class(name: str):
-    """The SB3 class of an algorithm of :data:`ALGORITHMS`."""
+    """The SB3 class of an algorithm of :data:`~agents.rl.runs.ALGORITHMS`."""
     if name not in ALGORITHMS:
         raise ValueError(f"algo: {name!r} is not one of {list(ALGORITHMS)}")
     if name in ("ppo", "sac", "td3"):

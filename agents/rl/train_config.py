@@ -1,6 +1,6 @@
 """The training config of ``kite-env train`` (:doc:`/rl`), read without torch or Stable-Baselines3:
 RL-Zoo-style TOML keyed by the env id, with ``key=value`` overrides; the run's own keys
-(:data:`META_KEYS`) apart from the algorithm's hyperparameters."""
+(:data:`~agents.rl.train_config.META_KEYS`) apart from the algorithm's hyperparameters."""
 
 from __future__ import annotations
 

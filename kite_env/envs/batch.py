@@ -1,6 +1,7 @@
 """A batch of kites behind the environments: configuration, scenarios, arrays and the step.
 
-:class:`TidalKiteEnv` is a batch of one stepped by the serial kernel; :class:`TidalKiteVectorEnv`
+:class:`~kite_env.envs.TidalKiteEnv` is a batch of one stepped by the serial kernel;
+:class:`~kite_env.envs.TidalKiteVectorEnv`
 a batch of N stepped by the parallel kernel, so both share every line of physics, observation,
 reward and episode-end logic. Scenarios are drawn per kite from that kite's own generator, in a
 fixed order, so a vector env seeded ``s, s+1, ...`` reproduces single envs seeded the same.
@@ -293,7 +294,7 @@ class KiteBatch:
         return lo, hi
 
     def site_index(self, site) -> int:
-        """The index of ``site`` in :attr:`site_arrays`, stacking its record there if it is new."""
+        """The index of ``site`` in ``site_arrays``, stacking its record there if it is new."""
         for k, known in enumerate(self.sites):
             if known is site:
                 return k

@@ -1,6 +1,6 @@
-"""The environment's configuration: :func:`default_config`, the declarative defaults of
-``TidalKite-v0`` (also :meth:`TidalKiteEnv.default_config`), and the tables that say which parts
-of it are drawn, fixed or free. Units are in the comments: SI, angles in degrees.
+"""The environment's configuration: :func:`~kite_env.envs.config.default_config`, the declarative
+defaults of ``TidalKite-v0`` (also :meth:`~kite_env.envs.TidalKiteEnv.default_config`), and the
+tables that say which parts of it are drawn, fixed or free. Units are in the comments: SI, angles in degrees.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 (:mod:`kite_env.envs.step_kernel`, whose ``@njit`` kernels compile the offsets in as constants)
 and the Python env layers: the per-kite state (``KS_*``), the episode parameters (``E_*``), the
 observation (``O_*``) and the info row (``I_*``), and the episode-end codes
-(:doc:`/environment/observation` and the env's docstring describe what each entry means to a policy).
+(:doc:`/environment` and the env's docstring describe what each entry means to a policy).
 """
 
 from __future__ import annotations

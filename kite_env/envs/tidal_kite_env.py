@@ -133,7 +133,7 @@ class TidalKiteEnv(gym.Env):
 
     ## Starting State
 
-    The thesis's flow-dependent initiation: downstream at the start depth, heading crosswind to the
+    The flow-dependent initiation of Jansson's thesis (2013): downstream at the start depth, heading crosswind to the
     right seen from the swivel, pitch 3 deg, body z down the tether, speed 3 times the flow,
     tether just taut. At each reset the flow (speed, direction, turbulence intensity and time
     scale, shear, water depth) and the start depth are drawn from `np_random` over the configured
@@ -198,13 +198,51 @@ class TidalKiteEnv(gym.Env):
 
     ## Arguments
 
-    Keyword arguments override :func:`kite_env.envs.config.default_config` (nested dicts merge), e.g.
-    `gymnasium.make("TidalKite-v0", design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]},
-    reward={"scale": "loyd"}, design_overrides={"tether": {"length_m": 100.0}})`; `max_episode_steps`
-    sets `episode_length_s` in control periods; `render_mode` is `"rgb_array"` or `"human"`. Unknown
-    keys raise a `ValueError`.
+    Keyword arguments override :func:`kite_env.envs.config.default_config` (nested dicts merge; its
+    source lists every key with its unit), e.g. `gymnasium.make("TidalKite-v0",
+    design="ncsu_fullscale", task="track", flow={"speed_m_s": [1.5, 2.0]}, reward={"scale": "loyd"},
+    design_overrides={"tether": {"length_m": 100.0}})`. Unknown keys, and values out of their
+    range, raise a `ValueError` naming the field and the range. The top level:
 
-    Copies (`copy.deepcopy`) and pickles of an env continue exactly as the original would.
+    | key | default | what |
+    |---|---|---|
+    | `design` | `"deep_green"` | a design's name in `configs/designs/`, a path, or a `KiteDesign` |
+    | `design_overrides` | `{}` | `KiteDesign` fields to replace (nested) |
+    | `task` | `"power"` | `"power"` (needs a turbine) or `"track"` (fly the reference eight) |
+    | `control_period_s` | `0.1` | s, one step; the rudder command is held over it |
+    | `episode_length_s` | `300.0` | s, the truncation time |
+    | `flow` | ranges | drawn at each reset: see Starting State and below |
+    | `start_depth_m` | `None` | m below the surface; `None`: a start height of 0.35-0.55 radii |
+    | `limits` | scaled | m: `surface_m`, `seabed_m`, `margin_m` (below); `twist_turns` 2 |
+    | `stall` | the design's | `alpha_deg` (the table's lift maximum), `speed_ratio` 1.0, `time_s` 3.0 |
+    | `reward` | weights | the weights and the power scale (below) |
+    | `observation` | `{"path": False}` | `path`: the path features (entries 18-20) in the task `power` too |
+    | `path` | 60 x 24 deg, `"low"` | the reference figure eight: `width_deg`, `height_deg`, `placement` |
+
+    The flow's ranges: `speed_m_s` 1.0-2.5 m/s, `direction_deg` 0-360, `turbulence_intensity`
+    0-0.1, `turbulence_time_s` 5-20 s, `shear_exponent` 0-0.143, `water_depth_m` 0.8-1.05 of the
+    tether sphere's radius (a number or a `[low, high]` each), or a `site`'s record. The limits
+    (`None`: scaled to the design): the surface limit half the span, the seabed limit 0.07 of the
+    radius, the penalty zone inside each 0.09 of the radius. The reward's weights: `power` 1 with
+    `scale` `"rated"`, `track` 1 with `track_sigma_deg` 3, `depth_margin` 1, `over_tension` 1 above
+    `tension_fraction` 0.8, `rudder_rate` 0.02, `envelope` 0.3, `termination` 10.
+
+    The symbols of the reward table map to these keys: `w_power` is `reward.power`, `w_track`
+    `reward.track`, `sigma` `reward.track_sigma_deg`, `w_depth` `reward.depth_margin`, `zone`
+    `limits.margin_m`, `w_tension` `reward.over_tension`, `f` `reward.tension_fraction`, `w_rate`
+    `reward.rudder_rate`, `w_envelope` `reward.envelope`, `w_terminal` `reward.termination`. The
+    rudder's maximum deflection, rate and time constant are the design's (`KiteDesign.rudder`).
+
+    `max_episode_steps` sets `episode_length_s` in control periods. `render_mode` is `"rgb_array"`
+    (`render()` returns a `(480, 640, 3)` `uint8` image of the tether sphere, the seabed, the
+    surface, the kite's last minute of track and its attitude) or `"human"` (the same in a
+    matplotlib window); `metadata["render_fps"]` is one over the control period.
+
+    Seeding: `reset(seed=s)` seeds the env's generator, which draws the scenario (the flow, the
+    start depth) and the turbulence's seed unless `flow.seed` fixes it; the same seed, options and
+    actions reproduce an episode bit for bit. A reset without a seed draws the next scenario from
+    the same generator. Copies (`copy.deepcopy`) and pickles of an env continue exactly as the
+    original would.
 
     ## Version History
 

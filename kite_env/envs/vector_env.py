@@ -20,7 +20,7 @@ class TidalKiteVectorEnv(VectorEnv):
     """A native vector env of ``TidalKite-v0``: the same observations, rewards, infos and episode
     ends as N single envs seeded ``seed, seed + 1, ...`` (each kite draws its scenarios from its
     own generator), stepped in one call of the compiled kernel. All kites share one design; flows are
-per kite.
+    per kite.
 
     Arguments: ``num_envs``; ``autoreset_mode``: ``NEXT_STEP`` (the default), ``SAME_STEP`` (with
     ``info["final_obs"]`` and ``info["final_info"]`` for the kites that ended) or ``DISABLED`` (the

@@ -311,7 +311,7 @@ def advection_t(t, z, row, site_v, site_t, site_h):
 def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h, scratch):
     """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
     path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``;
-    ``scratch`` holds at least :data:`kite_env.flow.turbulence.SCRATCH_SIZE` floats.
+    ``scratch`` holds at least :data:`~kite_env.flow.turbulence.SCRATCH_SIZE` floats.
 
     Returns ``(vn, ve, vd, an, ae, ad)``.
     """

@@ -103,7 +103,7 @@ def empty_modes() -> np.ndarray:
 
 
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
-SCRATCH_SIZE = 2 * N_MODES          # floats of scratch :func:`mode_sum_t` needs
+SCRATCH_SIZE = 2 * N_MODES          #: floats of scratch :func:`mode_sum_t` needs
 
 
 @njit(**JIT_INLINE)
@@ -136,10 +136,10 @@ def _sincos(theta):
 @njit(**JIT)
 def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
     """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s);
-    ``scratch`` holds at least :data:`SCRATCH_SIZE` floats.
+    ``scratch`` holds at least :data:`~kite_env.flow.turbulence.SCRATCH_SIZE` floats.
 
     Two passes: each mode's cosine and rate into ``scratch`` (independent iterations, which the
-    compiler vectorises), then the sums over the modes (:func:`kite_env._numba.simd.dot`).
+    compiler vectorises), then the sums over the modes (``kite_env._numba.simd.dot``).
 
     Returns ``(g_n, g_e, g_d, gdot_n, gdot_e, gdot_d)``.
     """

@@ -85,7 +85,7 @@ def cross(a, b):
 def hydrodynamic_loads(prm, surface, v_r, w, delta, scratch):
     """Response-surface force and moment (body frame, at the mass centre) in the apparent flow
     ``v_r``: wind axes to body axes, moments moved from the table's reference point. ``surface``:
-    the response surface's arrays ``(coefficients, shape, envelope, span)`` (:attr:`KitePlant.surface`).
+    the response surface's arrays ``(coefficients, shape, envelope, span)`` (``KitePlant.surface``).
 
     Returns ``(force, moment, alpha, beta, coefficients, clamped, rudder_input)``.
     """

@@ -186,7 +186,7 @@ def _put3(aux, k, force, moment):
 def rk4_substep(t, x, delta, h, prm, surface, row, modes, site, work, aux, k1_ready):
     """One classical RK4 step of length ``h`` in place, quaternion renormalised afterwards.
 
-    ``work`` has the layout ``W_*`` (:data:`kite_env.plant.layout.RK4_WORK`): its ``W_K1`` block
+    ``work`` has the layout ``W_*`` (``kite_env.plant.layout.RK4_WORK``): its ``W_K1`` block
     receives the first stage; with ``k1_ready`` it already holds ``rhs(t, x, delta)`` (the caller
     evaluated it for the loads) and is not evaluated again.
     """

@@ -134,7 +134,7 @@ class KitePlant:
         return substeps.tether_period_s(self.design)
 
     def stiffest_rate(self) -> float:
-        """Largest |eigenvalue| (1/s) of the kite's Jacobian in crosswind flight at trim
+        """Largest ``|eigenvalue|`` (1/s) of the kite's Jacobian in crosswind flight at trim
         (:func:`kite_env.plant.substeps.stiffest_rate`)."""
         return substeps.stiffest_rate(self.design, self.forces)
 

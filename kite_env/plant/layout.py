@@ -2,7 +2,7 @@
 the 13-state, the design's parameter vector, the loads the right-hand side writes, and the per-kite
 work array of one RK4 step.
 
-Each layout is one table (:class:`kite_env._numba.layout.Layout`); the module-level ints below
+Each layout is one table (``kite_env._numba.layout.Layout``); the module-level ints below
 are derived from it, and the kernels (``@njit``) compile them in as constants.
 """
 

@@ -1,4 +1,4 @@
-"""The design's parameter vector for the compiled plant: :func:`pack_parameters` writes a
+"""The design's parameter vector for the compiled plant: :func:`~kite_env.plant.parameters.pack_parameters` writes a
 :class:`kite_env.design.kite_design.KiteDesign` into the ``P_*`` layout of
 :mod:`kite_env.plant.layout`."""
 

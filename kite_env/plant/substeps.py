@@ -54,7 +54,7 @@ def top_speed_m_s(design: KiteDesign) -> float:
 
 
 def stiffest_rate(design: KiteDesign, forces) -> float:
-    """Largest |eigenvalue| (1/s) of the kite's Jacobian (central finite differences of the
+    """Largest ``|eigenvalue|`` (1/s) of the kite's Jacobian (central finite differences of the
     right-hand side with the force sources ``forces``) in crosswind flight at trim: at the top
     speed of the hydrodynamic envelope, 30 degrees of elevation, in still water twice the tether
     sphere's radius deep, the tether stretched by the lift."""

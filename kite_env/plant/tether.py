@@ -6,13 +6,13 @@ flow at the kite; its shear over the tether is neglected). The water passes the 
 ``s`` with ``v(s) = (s/L) v_att - v_c``, and only its part normal to the tether makes drag:
 per unit length ``f(s) = -1/2 rho Cd d |v_n(s)| v_n(s)``. Lumped at the kite as the force with the
 same moment about the swivel, ``F = int_0^L (s/L) f(s) ds``, i.e. with ``x = s/L`` and the normal
-parts ``a`` of ``v_att`` and ``b`` of ``v_c``:
+parts ``a`` of ``v_att`` and ``b`` of ``v_c``::
 
     F = -1/2 rho Cd d L I,        I = int_0^1 x |x a - b| (x a - b) dx = a J2 - b J1,
     J_n = int_0^1 x^n sqrt(Q(x)) dx,    Q = A x^2 - 2 B x + C,    A = a.a, B = a.b, C = b.b.
 
 Closed form: with ``x = x0 + t``, ``x0 = B/A``, ``Q = A (t^2 + k^2)``, ``k^2 = (A C - B^2)/A^2``,
-``S = sqrt(t^2 + k^2)`` and, over ``t`` from ``-x0`` to ``1 - x0``,
+``S = sqrt(t^2 + k^2)`` and, over ``t`` from ``-x0`` to ``1 - x0``::
 
     K0 = [(t S + k^2 asinh(t/k)) / 2],   K1 = [S^3 / 3],   K2 = [t S^3/4 - k^2 t S/8 - k^4 asinh(t/k)/8],
     J1 = sqrt(A) (K1 + x0 K0),           J2 = sqrt(A) (K2 + 2 x0 K1 + x0^2 K0)
@@ -21,7 +21,7 @@ Closed form: with ``x = x0 + t``, ``x0 = B/A``, ``Q = A (t^2 + k^2)``, ``k^2 = (
 linear). The shift cancels about ``(|b|/|a|)^2`` of the digits when the kite barely moves across
 the tether, so for ``|a|^2 < SERIES_BELOW |b|^2`` the expansion of ``sqrt(Q)`` in ``u = B/C``,
 ``v = A/C`` (``sqrt(Q) = |b| (1 - u x + q2 x^2 + q3 x^3 + ...)``, ``q2 = (v - u^2)/2``,
-``q3 = u (v - u^2)/2``) is used instead, exact to fourth order in ``|a|/|b|``:
+``q3 = u (v - u^2)/2``) is used instead, exact to fourth order in ``|a|/|b|``::
 
     I = |b| [a (1/3 - u/4 + q2/5) - b (1/2 - u/3 + q2/4 + q3/5)].
 
