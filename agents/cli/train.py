@@ -25,7 +25,7 @@ design in ``designs``, with ``env_kwargs`` and a design's own ``design_env_kwarg
 its reward weights; with ``design_randomisation = {groups = g, factors = {field = [lo, hi]}}``
 each design's kites in ``g`` groups of randomly scaled kites, drawn once from the seed and
 recorded in ``policy.json``), wrapped in ``VecMonitor`` and ``VecNormalize``. Every saved model has the
-statistics of the same moment beside it (``agents.rl.sb3.statistics_path``): the final
+statistics of the same moment beside it (``agents.rl.runs.statistics_path``): the final
 ``model.zip`` and ``vecnormalize.pkl``; the best evaluation on a fixed benchmark suite (the same
 scenarios as ``kite-env benchmark``; ``eval = {suite, freq_steps, select}``, ``select`` "power": the
 fewest terminations and then the highest mean power, as the benchmark measures them, or "return")
@@ -67,8 +67,6 @@ from agents.rl.runs import (
     ALGORITHMS,
     BEST_DIR,
     CHECKPOINT_DIR,
-    EVALUATION_COLUMNS,
-    EVALUATIONS_FILE,
     META_FILE,
     MODEL_FILE,
     NORMALIZE_FILE,
@@ -78,21 +76,14 @@ from agents.rl.sb3 import algorithm_class
 from agents.rl.schedules import CriticWarmupClipRange
 from agents.rl.train_config import (
     ENV_ID,
-    META_KEYS,
     SELECTIONS,
     hyperparameters,
     load_config,
     parse_overrides,
-    policy_kwargs,
     warm_start_steps,
 )
 from agents.rl.vec_env import KiteVecEnv
 from kite_env.evaluation.benchmark import load_suite
-
-# the names this module has always offered (the config's readers, the run's files)
-__all__ = ["ENV_ID", "META_KEYS", "SELECTIONS", "BEST_DIR", "CHECKPOINT_DIR", "EVALUATIONS_FILE",
-           "EVALUATION_COLUMNS", "parse_overrides", "load_config", "policy_kwargs", "warm_start_steps",
-           "build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:

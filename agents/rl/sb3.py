@@ -11,10 +11,8 @@ import stable_baselines3 as sb3
 from agents.base import Agent
 from agents.rl.ars import VectorARS
 from agents.rl.residual import ResidualPolicy
-from agents.rl.runs import (  # noqa: F401 - the run's files, importable from here as before
+from agents.rl.runs import (
     ALGORITHMS,
-    META_FILE,
-    MODEL_FILE,
     NORMALIZE_FILE,
     model_path,
     run_metadata,

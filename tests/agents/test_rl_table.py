@@ -128,7 +128,7 @@ def test_a_model_is_never_chosen_on_a_reported_suite(toy, tmp_path):
 def test_learning_curves_read_the_evaluations_by_column_name(tmp_path):
     """The curve is the selection suite's power against the budget's clock and the steps, whatever
     the order of evaluations.csv's columns."""
-    from agents.cli.train import EVALUATION_COLUMNS
+    from agents.rl.runs import EVALUATION_COLUMNS
 
     rows = np.array([[5e5, 60.0, 30.0, 700.0, 210.0, 2.0], [1e6, 120.0, 66.0, 900.0, 240.0, 0.0]])
     order = list(reversed(EVALUATION_COLUMNS))

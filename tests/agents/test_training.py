@@ -224,7 +224,7 @@ def test_every_saved_model_has_the_statistics_of_its_moment(tmp_path):
     """Checkpoints, the best model and the final one, each with the VecNormalize statistics saved
     with it (their observation count is the steps taken then); a model without its statistics is
     refused by name, by load_policy, evaluate and --resume."""
-    from agents.rl.sb3 import statistics_path
+    from agents.rl.runs import statistics_path
 
     run = tiny_run(tmp_path, "run", "--no-warm-start")
     n_envs = 2
@@ -300,11 +300,12 @@ def test_console_command_and_scripts_are_thin_callers():
 
 def test_rl_zoo_yaml_is_generated_from_the_training_configs():
     from agents.cli import zoo_config
+    from agents.rl import train_config
     assert zoo_config.main(["--check"]) == 0, "configs/zoo/ differs from configs/train/: run kite-env zoo-config"
     yaml = pytest.importorskip("yaml")
     for algo, source in zoo_config.SOURCES.items():
         zoo = yaml.safe_load((ROOT / "configs" / "zoo" / f"{algo}.yml").read_text())["TidalKite-v0"]
-        toml = train.load_config(ROOT / "configs" / "train" / f"{source}.toml")
+        toml = train_config.load_config(ROOT / "configs" / "train" / f"{source}.toml")
         for key, value in toml.items():
             if key in ("designs", "env_kwargs", "normalize", "policy_kwargs", "eval", "checkpoint_freq_steps"):
                 continue
