@@ -38,10 +38,9 @@ import numpy as np
 from tqdm import tqdm
 
 import kite_env
-from kite_env.envs.layout import KS_RUDDER, KS_STATE, KS_TIME
+from kite_env.envs.layout import KS_PLANT_STATE, KS_RUDDER, KS_TIME
 from kite_env.evaluation.report import write_measurement
 from kite_env.plant.kernel import plant_step_batch
-from kite_env.plant.layout import STATE_SIZE
 
 ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and now and then resets
 RUN_S = 0.25           # each timed run lasts about this long
@@ -128,7 +127,7 @@ def plant_rk4(n, threads):
     for _ in range(200):
         vec.step(action)
     b = vec.batch
-    x0 = b.kites[:, KS_STATE:KS_STATE + STATE_SIZE].copy()
+    x0 = b.kites[:, KS_PLANT_STATE].copy()
     x = x0.copy()
     t0 = b.kites[:, KS_TIME].copy()
     delta = b.kites[:, KS_RUDDER].copy()

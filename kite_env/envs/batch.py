@@ -51,6 +51,7 @@ from kite_env.envs.layout import (
     I_SIZE,
     INFO_KEYS,
     KITE_STATE,
+    KS_PLANT_STATE,
     KS_POWER_REFERENCE,
     KS_SIZE,
     KS_STATE,
@@ -64,7 +65,7 @@ from kite_env.flow.site import resolve_site
 from kite_env.flow.tidal_flow import F_SITE_INDEX, FLOW_ROW_SIZE, TidalFlow, empty_site_arrays, mean_flow_t
 from kite_env.flow.turbulence import MODE_ROWS, N_MODES
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
-from kite_env.plant.layout import A_SIZE, STATE, STATE_SIZE, X_QUATERNION
+from kite_env.plant.layout import A_SIZE, STATE, X_QUATERNION
 
 
 def has_turbine(design: KiteDesign) -> bool:
@@ -381,7 +382,7 @@ class KiteBatch:
         ks = self.kites[i]
         path = self.reference_path(flow.water_depth_m)
         ks[:] = 0.0
-        ks[KS_STATE:KS_STATE + STATE_SIZE] = x0
+        ks[KS_PLANT_STATE] = x0
         self.ends[i] = END_NONE
         self.truncs[i] = False
         self.rewards[i] = 0.0
@@ -404,7 +405,7 @@ class KiteBatch:
         x = check_state(x)
         q = STATE.slice("quaternion")
         x[q] /= np.linalg.norm(x[q])
-        self.kites[i, KS_STATE:KS_STATE + STATE_SIZE] = x
+        self.kites[i, KS_PLANT_STATE] = x
         self.info_buf[i, I_REWARDS_START:I_REWARDS_END] = 0.0
         env_observe_one(self.kites[i], self.prm, self.surface, self.rows[i], self.modes[i],
                                  self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])

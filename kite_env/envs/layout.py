@@ -37,6 +37,7 @@ KS_TETHER_TWIST = KITE_STATE["tether_twist"]
 KS_POWER_REFERENCE = KITE_STATE["power_reference"]
 KS_SIZE = KITE_STATE.size
 KITE_STATE.check_bound(globals(), "KS_")
+KS_PLANT_STATE = KITE_STATE.slice("state")      # the plant state's entries, for the Python side
 
 # --- the episode's parameters (one vector per batch) -------------------------------------------
 EPISODE = Layout(

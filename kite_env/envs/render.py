@@ -8,9 +8,9 @@ from collections import deque
 
 import numpy as np
 
-from kite_env.envs.layout import INFO_KEYS, KS_RUDDER, KS_STATE, KS_STEPS, KS_TIME
+from kite_env.envs.layout import INFO_KEYS, KS_PLANT_STATE, KS_RUDDER, KS_STEPS, KS_TIME
 from kite_env.frames import rotation_matrix
-from kite_env.plant.layout import A_ELECTRICAL_POWER, A_TENSION, STATE, STATE_SIZE
+from kite_env.plant.layout import A_ELECTRICAL_POWER, A_TENSION, STATE
 
 
 def pyplot():
@@ -105,7 +105,7 @@ class Renderer:
             return None
         self._scene(i)
         ks = b.kites[i]
-        x = ks[KS_STATE:KS_STATE + STATE_SIZE]
+        x = ks[KS_PLANT_STATE]
         tr = self._trace(i, x)
         self.trace_line.set_data_3d(tr[:, 1], tr[:, 0], -tr[:, 2])
         rot = rotation_matrix(x[STATE.slice("quaternion")])

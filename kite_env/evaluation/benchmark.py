@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from kite_env.envs.layout import KS_STATE
+from kite_env.envs.layout import KS_PLANT_STATE
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.evaluation.executor import get_executor
 from kite_env.evaluation.metrics import (
@@ -117,7 +117,7 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
     xs = np.zeros((n + 1, STATE_SIZE))
     auxs = np.zeros((n + 1, b.aux.shape[1]))
     cmds = np.zeros(n + 1)
-    xs[0], auxs[0] = b.kites[0, KS_STATE:KS_STATE + STATE_SIZE], b.aux[0]
+    xs[0], auxs[0] = b.kites[0, KS_PLANT_STATE], b.aux[0]
     state = None
     terminated = truncated = False
     k = 0
@@ -128,7 +128,7 @@ def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[st
         obs, reward, terminated, truncated, info = env.step(action)
         k += 1
         record(k, obs, info, reward)
-        xs[k], auxs[k], cmds[k - 1] = b.kites[0, KS_STATE:KS_STATE + STATE_SIZE], b.aux[0], float(np.ravel(action)[0])
+        xs[k], auxs[k], cmds[k - 1] = b.kites[0, KS_PLANT_STATE], b.aux[0], float(np.ravel(action)[0])
         reason = info["termination_reason"]
     cmds[k] = cmds[k - 1] if k else 0.0
     rec = {key: v[: k + 1] for key, v in rec.items()}

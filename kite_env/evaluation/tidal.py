@@ -49,14 +49,13 @@ import numpy as np
 
 from kite_env._config import check_number, merge_config
 from kite_env.design.kite_design import KiteDesign, load_design
-from kite_env.envs.layout import KS_STATE
+from kite_env.envs.layout import KS_PLANT_STATE
 from kite_env.envs.tidal_kite_env import TidalKiteEnv
 from kite_env.evaluation.benchmark import agent_for_design
 from kite_env.evaluation.energy import PowerCurve, default_conditions
 from kite_env.flow.site import resolve_site
 from kite_env.flow.tidal_flow import TidalFlow, mean_flow_t
 from kite_env.plant.kite_plant import KitePlant, clearance_m, initial_state
-from kite_env.plant.layout import STATE_SIZE
 from kite_env.plant.simulation import simulate
 
 MODE_PARK, MODE_FLY = 0, 1
@@ -298,7 +297,7 @@ def _fly_segment(rec: TidalCycle, ctl, design: KiteDesign, env_cfg: dict, k: int
     if terminated:
         rec.events.append({"t": float(t[j]), "kind": "accident", "segment": "flight",
                            "message": f"the flight ended: {info['termination_reason']}"})
-    x_last = env.batch.kites[0, KS_STATE:KS_STATE + STATE_SIZE].copy()
+    x_last = env.batch.kites[0, KS_PLANT_STATE].copy()
     rudder_last = float(info["rudder_rad"])
     env.close()
     return j, x_last, rudder_last

@@ -10,9 +10,8 @@ import pytest
 
 from agents import ConstantRudder, make_agent
 from kite_env import TidalKiteEnv
-from kite_env.envs.layout import KS_STATE
+from kite_env.envs.layout import KS_PLANT_STATE
 from kite_env.evaluation.benchmark import path_error_deg
-from kite_env.plant.layout import STATE_SIZE
 
 # explicit limits, so that the reference below uses the numbers it gave, not the env's defaults
 LIMITS = {"surface_m": 6.0, "seabed_m": 8.0, "margin_m": 10.0, "twist_turns": 2.0}
@@ -30,7 +29,7 @@ def reset(env, start_depth_m=55.0, seed=0):
 
 
 def state(env) -> np.ndarray:
-    return env.batch.kites[0, KS_STATE:KS_STATE + STATE_SIZE].copy()
+    return env.batch.kites[0, KS_PLANT_STATE].copy()
 
 
 def reference_terms(env, before: dict, after: dict, terminated: bool) -> dict[str, float]:
