@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E
 from agents import load_policy  # noqa: E402
 from agents.cli import train  # noqa: E402
 from agents.rl.ars import VectorARS  # noqa: E402
+from agents.rl.callbacks import TimeBudget  # noqa: E402
 from agents.rl.vec_env import KiteVecEnv  # noqa: E402
 from kite_env import TidalKiteEnv  # noqa: E402
 
@@ -168,11 +169,41 @@ def test_time_budget_stops_the_run_and_saves_it_with_its_totals(tmp_path, clock)
     meta = json.loads((out / "policy.json").read_text())
     assert meta["stopped_by"] == "time_budget" and meta["time_budget_min"] == 0.15 and meta["budget_clock"] == clock
     assert 0 < meta["timesteps"] < 1e5
+    # not before the budget; how soon after it is TimeBudget's own test (wall-clock time here
+    # depends on the machine's load)
     spent = meta["wall_clock_s"] if clock == "wall" else meta["cpu_time_s"]
-    assert 9.0 <= spent < 9.0 + 30.0 and meta["cpu_time_s"] <= meta["wall_clock_s"] + 1.0
+    assert spent >= 9.0 and meta["cpu_time_s"] <= meta["wall_clock_s"] + 1.0
     assert meta["env_steps_per_s"] == pytest.approx(meta["timesteps"] / meta["wall_clock_s"])
     assert len(meta["load_average_start"]) == 3 and len(meta["load_average_end"]) == 3
     load_policy(out)                                          # saved with its statistics
+
+
+class FakeClock:
+    """A run clock that reads what the test sets."""
+
+    def __init__(self):
+        self.wall, self.cpu = 0.0, 0.0
+
+    def wall_s(self):
+        return self.wall
+
+    def cpu_s(self):
+        return self.cpu
+
+
+@pytest.mark.parametrize("kind", ["wall", "cpu"])
+def test_time_budget_stops_at_the_first_step_its_clock_reaches_the_budget(kind):
+    clock = FakeClock()
+    budget = TimeBudget(10.0, kind, clock)
+    other = "cpu" if kind == "wall" else "wall"
+    for step, seconds in enumerate([0.0, 5.0, 9.999]):
+        setattr(clock, kind, seconds)
+        setattr(clock, other, 100.0)               # the other clock never counts
+        budget.num_timesteps = step
+        assert budget._on_step() and budget.stopped_at is None
+    setattr(clock, kind, 10.0)
+    budget.num_timesteps = 3
+    assert not budget._on_step() and budget.stopped_at == 3
 
 
 def test_runs_are_pinned_to_the_cores_asked():

@@ -63,7 +63,7 @@ def test_every_run_trains_within_its_budget_and_flies_the_reported_suites(toy):
             run = Path(r["run"])
             meta = json.loads((run / "policy.json").read_text())
             assert meta["algo"] == algo and meta["stopped_by"] == "time_budget"
-            assert 12.0 <= meta["wall_clock_s"] < 12.0 + 30.0                  # 0.2 min, and one update
+            assert meta["wall_clock_s"] >= 12.0          # the 0.2-min budget spent (its promptness: TimeBudget's test)
             assert meta["cpu"] is not None
             # the model is the best evaluation on the selection suite, never a reported one
             assert r["model"] == str(run / "best" / "model.zip")
