@@ -3,7 +3,8 @@
     python scripts/rhs_cost.py [--design deep_green] [--calls 200000] [--repeats 15] [--out out/rhs_cost.json]
 
 The right-hand side is called in a compiled loop (no Python in between) at a crosswind-flight state
-(the kite at 10 m/s along its body x), its time advanced by 1 ms per call so that the flow is
+(the kite 50 m above the seabed, or 0.45 of the tether's reach where that is less, at 10 m/s along its
+body x), its time advanced by 1 ms per call so that the flow is
 evaluated afresh. Each configuration is timed in process CPU time (time sliced away to other
 processes does not count) and keeps the best of ``--repeats`` interleaved runs; the machine is
 shared, so ratios within one run are what count. Configurations: a steady flow, a steady turbulent
@@ -22,7 +23,6 @@ import numpy as np
 from numba import njit
 from tqdm import tqdm
 
-from kite_env._numba import JIT
 from kite_env.evaluation.report import write_measurement
 from kite_env.flow.tidal_flow import TidalFlow
 from kite_env.plant.kernel import rhs
@@ -39,7 +39,10 @@ FLOWS = {
 }
 
 
-@njit(**JIT)
+# not cached: numba keys a cached kernel on its own file only, so after an edit of the package this
+# loop would come back from the cache with the old right-hand side compiled into it (the package's
+# guard, kite_env._numba.cache, clears the package's kernels, not the scripts')
+@njit(nogil=True)
 def _loop(calls, t0, x, delta, prm, surface, row, modes, site, xdot, aux, scratch):
     acc = 0.0
     for k in range(calls):
@@ -51,7 +54,8 @@ def _loop(calls, t0, x, delta, prm, surface, row, modes, site, xdot, aux, scratc
 def configuration(design: str, flow_kwargs: dict, calls: int):
     flow = TidalFlow(water_depth_m=100.0, **flow_kwargs)
     plant = KitePlant(design, flow)
-    x = plant.initial_state(50.0)
+    height = min(50.0, 0.45 * plant.design.sphere_radius_m)     # within the tether's reach of every design
+    x = plant.initial_state(flow.water_depth_m - height)
     x[X_VELOCITY] = 10.0
     x[X_RATES:X_RATES + 3] = [0.02, -0.01, 0.05]
     surface = plant.surface
