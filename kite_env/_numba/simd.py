@@ -9,7 +9,7 @@ reorder a sum, so the two places where that speed matters say it explicitly:
 * :func:`fma`, ``a b + c`` rounded once (IEEE 754 fusedMultiplyAdd: the same bits on every CPU;
   one instruction where the CPU has FMA);
 * :func:`weighted_rows`, the response surface's contraction as vectors of :data:`LANES` lanes,
-  one lane per coefficient, each lane summed in the order the scalar loop would sum it.
+  one lane per coefficient, each lane in :data:`PARTIAL_SUMS` partial sums whose order it states.
 """
 
 from __future__ import annotations
@@ -52,12 +52,19 @@ def _is_c_array(a, ndim):
     return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == ndim and a.layout == "C"
 
 
+PARTIAL_SUMS = 4      # independent accumulators of :func:`weighted_rows` over its weights
+
+
 @intrinsic
 def weighted_rows(typingctx, rows, t0, weights, q0, q1, basis, u0, n4):
     """``sum_q weights[q] (sum_u basis[u0 + u] rows[t0 + (q - q0) n4 + u, :])`` over ``q0 <= q < q1``
     and ``u < n4``, for a C-contiguous ``rows (n, LANES)``: its first six lanes, as a 6-tuple.
 
-    Each lane is the scalar two-level sum, in order, with fused multiply-adds.
+    Each lane is summed with fused multiply-adds: the inner sum over ``u`` in order, the outer one
+    in ``PARTIAL_SUMS`` partial sums, sum ``k`` over ``q - q0 = k (mod PARTIAL_SUMS)`` in order, added
+    pairwise ``(s0 + s1) + (s2 + s3)``. Four weights' inner sums run side by side, so the multiply-adds
+    of one term do not wait on the last one's (one accumulator would make each term wait the latency
+    of a multiply-add).
     """
     if not (_is_c_array(rows, 2) and _is_c_array(weights, 1) and _is_c_array(basis, 1)):
         return None
@@ -71,22 +78,42 @@ def weighted_rows(typingctx, rows, t0, weights, q0, q1, basis, u0, n4):
         _, t_start, _, q_start, q_stop, _, u_start, n_inner = args
         vec = ir.VectorType(ir.DoubleType(), LANES)
         zero = ir.Constant(vec, [0.0] * LANES)
-        one = ir.Constant(t_start.type, 1)
+        idx = t_start.type
         row_ptr = builder.bitcast(row_arr.data, vec.as_pointer())
-        total = cgutils.alloca_once_value(builder, zero)
-        inner = cgutils.alloca_once_value(builder, zero)
-        t = cgutils.alloca_once_value(builder, t_start)
-        with cgutils.for_range_slice(builder, q_start, q_stop, one, inc=True) as (q, _):
-            builder.store(zero, inner)
+        partial = [cgutils.alloca_once_value(builder, zero) for _ in range(PARTIAL_SUMS)]
+        inner = [cgutils.alloca_once_value(builder, zero) for _ in range(PARTIAL_SUMS)]
+
+        def weigh(q, t, k_count):
+            """The inner sums of the ``k_count`` weights from ``q`` on (rows from ``t``) into the
+            partial sums ``0 .. k_count - 1``."""
+            for k in range(k_count):
+                builder.store(zero, inner[k])
             with cgutils.for_range(builder, n_inner) as loop:
-                b = builder.load(builder.gep(b_arr.data, [builder.add(u_start, loop.index)]))
-                ti = builder.load(t)
-                row = builder.load(builder.gep(row_ptr, [ti]), align=8)
-                builder.store(_vector_fma(builder, row, _splat(builder, b, vec), builder.load(inner)), inner)
-                builder.store(builder.add(ti, one), t)
-            w = _splat(builder, builder.load(builder.gep(w_arr.data, [q])), vec)
-            builder.store(_vector_fma(builder, builder.load(inner), w, builder.load(total)), total)
-        y = builder.load(total)
+                b = _splat(builder, builder.load(builder.gep(b_arr.data, [builder.add(u_start, loop.index)])), vec)
+                for k in range(k_count):
+                    ti = builder.add(t, builder.add(builder.mul(ir.Constant(idx, k), n_inner), loop.index))
+                    row = builder.load(builder.gep(row_ptr, [ti]), align=8)
+                    builder.store(_vector_fma(builder, row, b, builder.load(inner[k])), inner[k])
+            for k in range(k_count):
+                w = _splat(builder, builder.load(builder.gep(w_arr.data, [builder.add(q, ir.Constant(idx, k))])), vec)
+                builder.store(_vector_fma(builder, builder.load(inner[k]), w, builder.load(partial[k])), partial[k])
+
+        count = builder.sub(q_stop, q_start)
+        groups = builder.sdiv(count, ir.Constant(idx, PARTIAL_SUMS))
+        group_rows = builder.mul(ir.Constant(idx, PARTIAL_SUMS), n_inner)
+        with cgutils.for_range(builder, groups) as loop:
+            g = builder.mul(loop.index, ir.Constant(idx, PARTIAL_SUMS))
+            weigh(builder.add(q_start, g), builder.add(t_start, builder.mul(loop.index, group_rows)), PARTIAL_SUMS)
+        # the last weights, fewer than PARTIAL_SUMS, into the first partial sums
+        done = builder.mul(groups, ir.Constant(idx, PARTIAL_SUMS))
+        left = builder.sub(count, done)
+        q_tail = builder.add(q_start, done)
+        t_tail = builder.add(t_start, builder.mul(groups, group_rows))
+        for k_count in range(1, PARTIAL_SUMS):
+            with builder.if_then(builder.icmp_signed("==", left, ir.Constant(idx, k_count))):
+                weigh(q_tail, t_tail, k_count)
+        s = [builder.load(p) for p in partial]
+        y = builder.fadd(builder.fadd(s[0], s[1]), builder.fadd(s[2], s[3]))
         lanes = [builder.extract_element(y, ir.Constant(ir.IntType(32), i)) for i in range(6)]
         return context.make_tuple(builder, signature.return_type, lanes)
 

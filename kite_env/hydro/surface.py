@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
-from kite_env._numba import JIT
+from kite_env._numba import JIT, JIT_INLINE
 from kite_env._numba.simd import LANES, weighted_rows
 from kite_env.hydro.basis import (
     ALPHA_LEGENDRE,
@@ -248,6 +248,31 @@ def surface_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, 
     return y0, y1, y2, y3, y4, y5, clamped, -1
 
 
+SIXTH = 1.0 / 6.0
+
+
+@njit(**JIT_INLINE)
+def _legendre_into(out, off, n, s):
+    """``P_0 .. P_{n-1}`` at ``s`` into ``out[off:off + n]`` (``n <= MAX_ORDER + 1``), by Bonnet's
+    recurrence ``P_i = (2i - 1)/i s P_{i-1} - (i - 1)/i P_{i-2}`` with its ratios as constants: no
+    division, which would make each order wait some 13 cycles on the last."""
+    p2 = 1.5 * s * s - 0.5
+    p3 = (5.0 / 3.0) * s * p2 - (2.0 / 3.0) * s
+    p4 = 1.75 * s * p3 - 0.75 * p2
+    p5 = 1.8 * s * p4 - 0.8 * p3
+    out[off] = 1.0
+    if n > 1:
+        out[off + 1] = s
+    if n > 2:
+        out[off + 2] = p2
+    if n > 3:
+        out[off + 3] = p3
+    if n > 4:
+        out[off + 4] = p4
+    if n > 5:
+        out[off + 5] = p5
+
+
 @njit(**JIT)
 def _table_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The surface at its inputs clamped to the envelope, and whether any was clamped.
@@ -291,31 +316,31 @@ def _table_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, r
             um = 1.0 - tu
             t2 = tu * tu
             t3 = t2 * tu
-            scratch[0] = um * um * um / 6.0
-            scratch[1] = (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0
-            scratch[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * tu + 1.0) / 6.0
-            scratch[3] = t3 / 6.0
+            scratch[0] = um * um * um * SIXTH
+            scratch[1] = (3.0 * t3 - 6.0 * t2 + 4.0) * SIXTH
+            scratch[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * tu + 1.0) * SIXTH
+            scratch[3] = t3 * SIXTH
             t = j * n1 * n2 * n3 * n4
             off = 4
         else:
             nk = shape[k]
-            scratch[off] = 1.0
-            if nk > 1:
-                scratch[off + 1] = sk
-            for i in range(2, nk):
-                scratch[off + i] = ((2 * i - 1) * sk * scratch[off + i - 1] - (i - 1) * scratch[off + i - 2]) / i
+            _legendre_into(scratch, off, nk, sk)
             off += nk
-    n = BASIS_SLOTS
-    for i in range(min(n0, 4)):
-        w0 = scratch[i]
-        for j in range(n1):
-            w1 = w0 * scratch[o1 + j]
-            for m in range(n2):
-                w2 = w1 * scratch[o2 + m]
-                for o in range(n3):
-                    scratch[n] = w2 * scratch[o3 + o]
-                    n += 1
-    y0, y1, y2, y3, y4, y5 = weighted_rows(rows, t, scratch, BASIS_SLOTS, n, scratch, o4, n4)
+    # the weights (alpha_i beta_j) (speed_m yaw_o), i j m o in C order: the run over m o first (into
+    # the first weights' slots, which the last pass scales in place), then each alpha_i beta_j's
+    w = BASIS_SLOTS
+    n_late = n2 * n3
+    for m in range(n2):
+        for o in range(n3):
+            scratch[w + m * n3 + o] = scratch[o2 + m] * scratch[o3 + o]
+    n_early = min(n0, 4) * n1
+    for i in range(min(n0, 4) - 1, -1, -1):
+        for j in range(n1 - 1, -1, -1):
+            w_early = scratch[i] * scratch[o1 + j]
+            run = w + (i * n1 + j) * n_late
+            for b in range(n_late):
+                scratch[run + b] = w_early * scratch[w + b]
+    y0, y1, y2, y3, y4, y5 = weighted_rows(rows, t, scratch, w, w + n_early * n_late, scratch, o4, n4)
     return y0, y1, y2, y3, y4, y5, clamped
 
 
