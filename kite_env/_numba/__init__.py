@@ -10,6 +10,11 @@ Every kernel of the package is compiled with one of these flag sets: ``@njit(**J
 # results would depend on whether the cache was warm (see .cache and tests/_numba/test_determinism.py);
 # where vectorising needs a sum reordered, .simd says so explicitly
 JIT = {"cache": True, "nogil": True}
+# a kernel of the right-hand side's path that allocates nothing and only borrows the arrays it is
+# handed (or views of them): compiled without reference counting, whose atomic increments and
+# decrements of every array argument, at each call and return, cost 0.16 us of a steady 0.74 us
+# right-hand side of deep_green (scripts/rhs_cost.py); its caller keeps the arrays alive
+JIT_BORROW = {**JIT, "_nrt": False}
 # a small kernel numba inlines into its caller at its IR level (the force blocks of the right-hand
 # side: left to LLVM they stay calls that pass their tuples through memory, 7 % slower per
 # right-hand side, scripts/rhs_cost.py)

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
-from kite_env._numba import JIT, JIT_INLINE
+from kite_env._numba import JIT, JIT_BORROW, JIT_INLINE
 from kite_env._numba.simd import LANES, weighted_rows
 from kite_env.hydro.basis import (
     ALPHA_LEGENDRE,
@@ -216,7 +216,7 @@ def _scale(x, lo, hi):
 SURFACE_INPUTS = ("alpha", "beta", "speed", "yaw_rate", "rudder")   # surface_eval_t's, in its order
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def surface_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The six coefficients, an envelope-clamp flag and the index (in ``SURFACE_INPUTS``) of the
     first non-finite input, -1 if none; a pure function of arrays. A compiled kernel cannot raise,
@@ -273,7 +273,7 @@ def _legendre_into(out, off, n, s):
         out[off + 5] = p5
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def _table_eval_t(rows, shape, envelope, span_m, alpha, beta, speed, yaw_rate, rudder, scratch):
     """The surface at its inputs clamped to the envelope, and whether any was clamped.
 

@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from kite_env._numba import JIT
+from kite_env._numba import JIT_BORROW
 from kite_env.design.contact_points import MAX_POINTS, ContactSpec
 
 # layout of the contact block of the core's parameter vector
@@ -62,7 +62,7 @@ BLOCK_SIZE = C_POINTS + C_STRIDE * MAX_POINTS
 
 # --- the compiled force ------------------------------------------------------------------------
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def contact_t(x, r00, r01, r02, r10, r11, r12, r20, r21, r22, prm, base):
     """Seabed contact force and moment (body frame, about the mass centre) of state ``x`` with
     rotation ``R`` (body to NED, row-major), and the total normal force (N); the contact block

@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from kite_env._numba import JIT, JIT_INLINE
+from kite_env._numba import JIT, JIT_BORROW, JIT_INLINE
 from kite_env.hydro.surface import rudder_angle_of_attack_t, surface_eval_t
 from kite_env.plant import contact
 from kite_env.plant.layout import (
@@ -225,7 +225,7 @@ def turbine_loads(prm, v_r, w):
             v_axial)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def added_mass_times(prm, k0, a, b):
     """Rows ``k0 .. k0+2`` of ``M_A`` times the 6-vector ``[a; b]``."""
     k = P_ADDED_MASS + 6 * k0
@@ -237,7 +237,7 @@ def added_mass_times(prm, k0, a, b):
             + prm[k + 15] * b[0] + prm[k + 16] * b[1] + prm[k + 17] * b[2])
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def added_mass_linear(prm, k0, a):
     """Rows ``k0 .. k0+2`` of ``M_A`` times ``[a; 0]``."""
     k = P_ADDED_MASS + 6 * k0

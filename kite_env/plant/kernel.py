@@ -28,7 +28,7 @@ import math
 
 from numba import njit, prange
 
-from kite_env._numba import JIT, JIT_PARALLEL
+from kite_env._numba import JIT_BORROW, JIT_PARALLEL
 from kite_env.flow.tidal_flow import flow_eval_t
 from kite_env.frames import quaternion_rate_t, rotation_t
 from kite_env.plant.forces import (
@@ -98,7 +98,7 @@ from kite_env.plant.layout import (
 # needs more, naming its speed and the cap (kite_env.plant.kite_plant.check_substeps).
 MAX_SUBSTEPS = 1000
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def rhs(t, x, delta, prm, surface, row, modes, site, xdot, aux, want_aux, scratch):
     """State derivative ``xdot`` (``STATE_SIZE``) at ``(t, x)`` with rudder ``delta`` (rad); loads
     into ``aux`` (layout ``A_*``) if ``want_aux``; ``scratch`` is ``work[W_RHS_SCRATCH:]``."""
@@ -185,13 +185,13 @@ def rhs(t, x, delta, prm, surface, row, modes, site, xdot, aux, want_aux, scratc
         aux[A_CONTACT_NORMAL] = s_normal
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def _put3(aux, k, force, moment):
     aux[k], aux[k + 1], aux[k + 2] = force
     aux[k + 3], aux[k + 4], aux[k + 5] = moment
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def rk4_substep(t, x, delta, h, prm, surface, row, modes, site, work, aux, k1_ready):
     """One classical RK4 step of length ``h`` in place, quaternion renormalised afterwards.
 
@@ -224,7 +224,7 @@ def rk4_substep(t, x, delta, h, prm, surface, row, modes, site, work, aux, k1_re
         x[i] /= n
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def apparent_speed_t(t, x, row, modes, site, scratch):
     """The apparent flow speed at ``(t, x)``; ``scratch`` as :func:`rhs`'s."""
     q0, q1, q2, q3 = x[X_QUATERNION], x[X_QUATERNION + 1], x[X_QUATERNION + 2], x[X_QUATERNION + 3]
@@ -240,7 +240,7 @@ def apparent_speed_t(t, x, row, modes, site, scratch):
     return math.sqrt(ur * ur + vr * vr + wr * wr)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def substeps_t(dt, speed, prm):
     """RK4 substeps for a step ``dt`` at apparent speed ``speed``: at most ``P_MAX_SUBSTEP`` long, and short
     enough that ``|lambda| h <= P_STABILITY_MARGIN`` for the stiffest mode, whose rate grows with the
@@ -248,7 +248,7 @@ def substeps_t(dt, speed, prm):
     return max(1, min(substeps_needed_t(dt, speed, prm), MAX_SUBSTEPS))
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def substeps_needed_t(dt, speed, prm):
     """The RK4 substeps the rule of :func:`substeps_t` asks for, before its cap of ``MAX_SUBSTEPS``
     (1 at a non-finite speed: the step's state is not finite, and it ends the flight)."""
@@ -259,7 +259,7 @@ def substeps_needed_t(dt, speed, prm):
     return max(n_tether, n_stiff)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def plant_step_one(t, x, delta, dt, prm, surface, row, modes, site, work, aux):
     """Advance one kite's ``x`` by ``dt`` with the rudder held at ``delta``, in the substeps of
     :func:`substeps_t`; ``work`` has the layout ``W_*``."""
@@ -269,7 +269,7 @@ def plant_step_one(t, x, delta, dt, prm, surface, row, modes, site, work, aux):
         rk4_substep(t + s * h, x, delta, h, prm, surface, row, modes, site, work, aux, False)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def actuator_t(delta, cmd, h, prm):
     """Rudder after ``h`` seconds of a first-order lag towards ``cmd``, rate and deflection limited."""
     lim = prm[P_RUDDER_MAX_DEFLECTION]
@@ -280,7 +280,7 @@ def actuator_t(delta, cmd, h, prm):
     return min(max(delta + move, -lim), lim)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def actuated_step_one(t, x, delta, cmd, dt, prm, surface, row, modes, site, work, aux,
                       k1_ready):
     speed = apparent_speed_t(t, x, row, modes, site, work[W_RHS_SCRATCH:])
@@ -288,7 +288,7 @@ def actuated_step_one(t, x, delta, cmd, dt, prm, surface, row, modes, site, work
                             work, aux, k1_ready)
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def actuated_step_at(t, x, delta, cmd, dt, speed, prm, surface, row, modes, site, work,
                      aux, k1_ready):
     """Advance ``x`` by ``dt`` with the rudder following ``cmd`` through the actuator; returns the
@@ -314,7 +314,7 @@ def plant_step_batch(t, x, delta, dt, prm, surface, rows, modes, site, work, aux
                        site, work[i], aux[i])
 
 
-@njit(**JIT)
+@njit(**JIT_BORROW)
 def rhs_batch(t, x, delta, prm, surface, rows, modes, site, xdot, aux, work):
     """Derivatives and loads of N kites (serial; for evaluation and tests, not the hot loop)."""
     for i in range(x.shape[0]):
