@@ -263,7 +263,15 @@ def substeps_needed_t(dt, speed, prm):
 def plant_step_one(t, x, delta, dt, prm, surface, row, modes, site, work, aux):
     """Advance one kite's ``x`` by ``dt`` with the rudder held at ``delta``, in the substeps of
     :func:`substeps_t`; ``work`` has the layout ``W_*``."""
-    nsub = substeps_t(dt, apparent_speed_t(t, x, row, modes, site, work[W_RHS_SCRATCH:]), prm)
+    speed = apparent_speed_t(t, x, row, modes, site, work[W_RHS_SCRATCH:])
+    plant_step_at(t, x, delta, dt, speed, prm, surface, row, modes, site, work, aux)
+
+
+@njit(**JIT_BORROW)
+def plant_step_at(t, x, delta, dt, speed, prm, surface, row, modes, site, work, aux):
+    """:func:`plant_step_one` with the apparent speed at ``(t, x)``, which sets the substeps, given
+    (the caller has it from the state's loads or its substep check)."""
+    nsub = substeps_t(dt, speed, prm)
     h = dt / nsub
     for s in range(nsub):
         rk4_substep(t + s * h, x, delta, h, prm, surface, row, modes, site, work, aux, False)
@@ -278,14 +286,6 @@ def actuator_t(delta, cmd, h, prm):
     rate = prm[P_RUDDER_MAX_RATE] * h
     move = min(max(move, -rate), rate)
     return min(max(delta + move, -lim), lim)
-
-
-@njit(**JIT_BORROW)
-def actuated_step_one(t, x, delta, cmd, dt, prm, surface, row, modes, site, work, aux,
-                      k1_ready):
-    speed = apparent_speed_t(t, x, row, modes, site, work[W_RHS_SCRATCH:])
-    return actuated_step_at(t, x, delta, cmd, dt, speed, prm, surface, row, modes, site,
-                            work, aux, k1_ready)
 
 
 @njit(**JIT_BORROW)

@@ -20,9 +20,9 @@ from kite_env.hydro.surface import SURFACE_INPUTS
 from kite_env.plant import substeps
 from kite_env.plant.kernel import (
     MAX_SUBSTEPS,
-    actuated_step_one,
+    actuated_step_at,
     apparent_speed_t,
-    plant_step_one,
+    plant_step_at,
     rhs,
     substeps_needed_t,
     substeps_t,
@@ -187,33 +187,39 @@ class KitePlant:
         check_surface_inputs(self._aux)
         return out
 
-    def step(self, t: float, x, rudder_rad: float, dt: float) -> np.ndarray:
+    def step(self, t: float, x, rudder_rad: float, dt: float, speed_m_s: float | None = None) -> np.ndarray:
         """The state after ``dt`` seconds of fixed-step RK4 (substeps of at most ``max_substep_s``);
-        a ``ValueError`` if the step needs more than ``MAX_SUBSTEPS`` substeps."""
+        a ``ValueError`` if the step needs more than ``MAX_SUBSTEPS`` substeps. ``speed_m_s``: the
+        apparent speed at ``(t, x)``, which sets the substeps, if the caller has it (the loads' at
+        the state, as the env has them); else it is evaluated."""
         t, xs, d, dt = check_time(t), check_state(x), check_rudder(rudder_rad), check_dt(dt)
-        self.check_substeps(t, xs, dt)
-        plant_step_one(t, xs, d, dt, self.prm, self.surface, *self.flow_arrays, self._work, self._aux)
+        speed = self.check_substeps(t, xs, dt, speed_m_s)
+        plant_step_at(t, xs, d, dt, speed, self.prm, self.surface, *self.flow_arrays, self._work, self._aux)
         return xs
 
-    def actuated_step(self, t: float, x, rudder_rad: float, rudder_cmd_rad: float, dt: float):
+    def actuated_step(self, t: float, x, rudder_rad: float, rudder_cmd_rad: float, dt: float,
+                      speed_m_s: float | None = None):
         """Like :meth:`step`, with the rudder following a command through the design's actuator
         (first-order lag, rate and deflection limits). Returns ``(state, rudder_rad)``."""
         t, xs, d, dt = check_time(t), check_state(x), check_rudder(rudder_rad), check_dt(dt)
         c = check_rudder(rudder_cmd_rad, "rudder_cmd_rad")
-        self.check_substeps(t, xs, dt)
-        d = actuated_step_one(t, xs, d, c, dt, self.prm, self.surface, *self.flow_arrays, self._work,
-                              self._aux, False)
+        speed = self.check_substeps(t, xs, dt, speed_m_s)
+        d = actuated_step_at(t, xs, d, c, dt, speed, self.prm, self.surface, *self.flow_arrays, self._work,
+                             self._aux, False)
         return xs, d
 
-    def check_substeps(self, t: float, x: np.ndarray, dt: float) -> None:
-        """A ``ValueError`` naming the apparent speed and the cap if a step of ``dt`` from ``(t, x)``
-        needs more RK4 substeps than ``MAX_SUBSTEPS`` (the compiled step would take the cap,
-        each substep longer than the substep rule allows)."""
-        speed = apparent_speed_t(t, x, *self.flow_arrays, self._work[W_RHS_SCRATCH:])
+    def check_substeps(self, t: float, x: np.ndarray, dt: float, speed_m_s: float | None = None) -> float:
+        """The apparent speed at ``(t, x)`` (``speed_m_s`` if given, else evaluated), or a
+        ``ValueError`` naming it and the cap if a step of ``dt`` from there needs more RK4 substeps
+        than ``MAX_SUBSTEPS`` (the compiled step would take the cap, each substep longer than the
+        substep rule allows)."""
+        speed = (apparent_speed_t(t, x, *self.flow_arrays, self._work[W_RHS_SCRATCH:]) if speed_m_s is None
+                 else float(speed_m_s))
         needed = int(substeps_needed_t(dt, speed, self.prm))
         if needed > MAX_SUBSTEPS:
             raise ValueError(f"dt: a step of {dt:g} s at an apparent speed of {speed:.4g} m/s needs {needed} RK4 "
                              f"substeps, over the cap of {MAX_SUBSTEPS}; take shorter steps")
+        return speed
 
     def loads(self, t: float, x, rudder_rad: float) -> dict:
         """Forces and moments per source (body frame, at the mass centre) and flight quantities."""

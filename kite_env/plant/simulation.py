@@ -204,7 +204,8 @@ def simulate(plant: KitePlant, x0, controller: Callable, duration_s: float, dt: 
         if not math.isfinite(cmd):
             raise ValueError(f"controller: returned a non-finite rudder command {cmd!r} at t = {t:.2f} s")
         cmds[k] = cmd
-        x, delta = plant.actuated_step(t, xs[k], delta, cmd, dt)
+        # the loads at xs[k] give the apparent speed that sets the substeps, as in the env's step
+        x, delta = plant.actuated_step(t, xs[k], delta, cmd, dt, aux[k, A_APPARENT_SPEED])
         ts[k + 1] = t + dt
         xs[k + 1] = x
         rud[k + 1] = delta

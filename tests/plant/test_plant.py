@@ -383,3 +383,22 @@ def test_simulate_reports_leaving_the_water_and_tether_overload():
     seabed = traj.event("seabed")
     assert seabed is not None and traj.t[-1] == pytest.approx(seabed["t"])   # stopped there
     assert traj.x[-1, 5] > 0.0
+
+
+def test_simulate_flies_the_bits_of_the_plant_stepped_alone():
+    """simulate sets each step's substeps from the apparent speed of the loads it records at the
+    step's state, as the env does; the plant stepped alone evaluates that speed itself. Through a
+    turbulent flow, whose speed moves the substep count from step to step, both fly the same bits."""
+    plant = KitePlant("deep_green", TidalFlow(speed=1.6, turbulence_intensity=0.08, turbulence_time_s=10.0, seed=3,
+                                              water_depth_m=100.0))
+    x0 = plant.initial_state(50.0)
+    dt = 0.5                 # long enough that the substeps follow the speed
+    traj = simulate(plant, x0, lambda t, x, loads: 0.3 * math.sin(0.7 * t), 20.0, dt=dt, stop_on=())
+    x, delta = x0.copy(), 0.0
+    counts = set()
+    for k in range(len(traj.t) - 1):
+        counts.add(plant.substeps(k * dt, x, dt))
+        x, delta = plant.actuated_step(k * dt, x, delta, traj.rudder_cmd[k], dt)
+        np.testing.assert_array_equal(x, traj.x[k + 1])
+        assert delta == traj.rudder[k + 1]
+    assert len(counts) > 1
