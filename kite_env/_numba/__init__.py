@@ -12,7 +12,7 @@ Every kernel of the package is compiled with one of these flag sets: ``@njit(**J
 JIT = {"cache": True, "nogil": True}
 # a kernel of the right-hand side's path that allocates nothing and only borrows the arrays it is
 # handed (or views of them): compiled without reference counting, whose atomic increments and
-# decrements of every array argument, at each call and return, cost 0.16 us of a steady 0.74 us
+# decrements of every array argument, at each call and return, cost some 0.15 us of a steady 0.74 us
 # right-hand side of deep_green (scripts/rhs_cost.py); its caller keeps the arrays alive
 JIT_BORROW = {**JIT, "_nrt": False}
 # a small kernel numba inlines into its caller at its IR level (the force blocks of the right-hand
