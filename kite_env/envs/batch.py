@@ -29,10 +29,12 @@ from kite_env.envs.config import (
     SENSOR_RANGES,
     default_config,
 )
+from kite_env.envs.delay import ObservationDelay, check_delay_steps
 from kite_env.envs.figure_eight import FigureEight
 from kite_env.envs.layout import (
     E_ANGLE_NOISE,
     E_CONTROL_PERIOD,
+    E_DIRECTION_BIAS,
     E_DIRECTION_TIME,
     E_FLOW_NOISE,
     E_FLOW_TIME,
@@ -76,6 +78,7 @@ from kite_env.envs.layout import (
     KS_SIZE,
     KS_STATE,
     KS_STEP_WORTH,
+    KS_STEPS,
     O_POWER_SIZE,
     O_TRACK_SIZE,
     REWARD_KEYS,
@@ -283,6 +286,8 @@ class KiteBatch:
         ep[E_FLOW_NOISE] = sensor["flow_noise_m_s"]
         ep[E_FLOW_TIME] = sensor["flow_time_s"]
         ep[E_DIRECTION_TIME] = sensor["direction_time_s"]
+        ep[E_DIRECTION_BIAS] = math.radians(sensor["direction_bias_deg"])
+        self.delay_steps = check_delay_steps("observation.delay_steps", ob["delay_steps"])
         return ep
 
     def _allocate(self) -> None:
@@ -303,6 +308,7 @@ class KiteBatch:
         self.truncs = np.zeros(n, dtype=np.bool_)
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
+        self.delay = ObservationDelay(n, self.obs_size)
 
     def _configure_site(self) -> None:
         """The configured site (if any) and its record times, checked; no site flown yet."""
@@ -473,6 +479,9 @@ class KiteBatch:
         self.info_buf[i, I_POWER_REFERENCE_W] = ks[KS_POWER_REFERENCE]
         env_observe_one(self.kites[i], self.prm, self.surface, self.rows[i], self.modes[i],
                                  self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+        delay = (options or {}).get("observation_delay_steps")
+        self.delay.start(i, self.delay_steps if delay is None else
+                         check_delay_steps("reset options observation_delay_steps", delay), self.obs[i])
 
     def set_state(self, i: int, x) -> None:
         """Put kite ``i`` (after its reset) in the plant state ``x`` (body velocity, NED position, body
@@ -488,6 +497,7 @@ class KiteBatch:
         self.info_buf[i, I_REWARDS_START:I_REWARDS_END] = 0.0
         env_observe_one(self.kites[i], self.prm, self.surface, self.rows[i], self.modes[i],
                                  self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
+        self.delay.start(i, int(self.delay.delay_steps[i]), self.obs[i])     # the delayed measurements count from here
 
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
@@ -502,6 +512,8 @@ class KiteBatch:
         kernel = env_step_parallel if parallel else env_step_serial
         kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
                self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+        if self.delay.active:
+            self.delay.delay(self.obs, self.kites[:, KS_STEPS])
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""

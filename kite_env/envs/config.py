@@ -73,6 +73,10 @@ def default_config() -> dict[str, Any]:
                                            # kite (its ground velocity minus its velocity through the water)
             "flow_time_s": 30.0,           # s, low-pass time constant of the flow speed's estimate (realistic)
             "direction_time_s": 120.0,     # s, low-pass time constant of the flow direction's estimate (realistic)
+            "direction_bias_deg": 0.0,     # deg, misalignment of the heading reference the flow is measured in:
+                                           # the direction estimate settles this far clockwise of the truth (realistic)
+            "delay_steps": 0,              # control periods by which the observation lags the measurement (either
+                                           # sensors; 0-100, kite_env.envs.delay; a reset option too)
         },
         "path": {                          # the reference figure eight (task "track", benchmark path error)
             "width_deg": 60.0,             # azimuth span, deg
@@ -93,11 +97,12 @@ FLOW_RANGES = {
 FLOW_FIXED = ("amplitude", "period_s", "phase_deg", "s2_amplitude", "s2_period_s", "s2_phase_deg", "ebb_direction_deg",
               "turbulence_cutoff_m", "turbulence_height_m",
               "shear_reference_height_m", "seed")
-RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask")
+RESET_OPTIONS = ("flow", "start_depth_m", "depth", "design", "reset_mask", "observation_delay_steps")
 FREE_CONFIG_KEYS = ("design_overrides",)   # free mappings, checked by KiteDesign.replace
 POWER_SCALES = ("rated", "loyd")
 SENSOR_MODELS = ("ideal", "realistic")
 # the realistic sensors' noise levels and filter times: key -> (allowed range, exclusive low end)
 SENSOR_RANGES = {"angle_noise_deg": (0.0, 30.0, False), "speed_noise": (0.0, 1.0, False),
                  "tension_noise": (0.0, 1.0, False), "flow_noise_m_s": (0.0, 5.0, False),
-                 "flow_time_s": (0.0, 1e5, True), "direction_time_s": (0.0, 1e5, True)}
+                 "flow_time_s": (0.0, 1e5, True), "direction_time_s": (0.0, 1e5, True),
+                 "direction_bias_deg": (-90.0, 90.0, False)}

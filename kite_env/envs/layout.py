@@ -78,6 +78,7 @@ EPISODE = Layout(
     ("flow_noise", 1, "observation.flow_noise_m_s, m/s"),
     ("flow_time", 1, "observation.flow_time_s, s"),
     ("direction_time", 1, "observation.direction_time_s, s"),
+    ("direction_bias", 1, "observation.direction_bias_deg, rad: the heading reference's misalignment"),
 )
 E_CONTROL_PERIOD = EPISODE["control_period"]
 E_MAX_STEPS = EPISODE["max_steps"]
@@ -108,6 +109,7 @@ E_TENSION_NOISE = EPISODE["tension_noise"]
 E_FLOW_NOISE = EPISODE["flow_noise"]
 E_FLOW_TIME = EPISODE["flow_time"]
 E_DIRECTION_TIME = EPISODE["direction_time"]
+E_DIRECTION_BIAS = EPISODE["direction_bias"]
 E_SIZE = EPISODE.size
 EPISODE.check_bound(globals(), "E_")
 

@@ -17,6 +17,7 @@ from numba import njit
 from kite_env._numba import JIT
 from kite_env.envs.layout import (
     E_CONTROL_PERIOD,
+    E_DIRECTION_BIAS,
     E_DIRECTION_TIME,
     E_FLOW_NOISE,
     E_FLOW_TIME,
@@ -78,11 +79,16 @@ def update_estimates(ks, aux, ep, just_reset):
     ``E_FLOW_TIME`` for the speed, which follows the tide and the depth. Both filters start from
     the reset's measurement and average all measurements until their memory is that long. (The
     tether's mean direction would not do: a kite flies its eights centred where it believes the
-    flow to be, so it would only confirm its own belief.)"""
+    flow to be, so it would only confirm its own belief.) A heading reference misaligned by
+    ``E_DIRECTION_BIAS`` turns every measurement by that angle (clockwise seen from above), so
+    the estimate settles that far off the truth and no averaging removes it."""
     f = aux[A_FLOW:A_FLOW + 2]
     sigma = ep[E_FLOW_NOISE]
     north = f[0] + sigma * noise(ks, N_FLOW_NORTH)
     east = f[1] + sigma * noise(ks, N_FLOW_EAST)
+    if ep[E_DIRECTION_BIAS] != 0.0:
+        cb, sb = math.cos(ep[E_DIRECTION_BIAS]), math.sin(ep[E_DIRECTION_BIAS])
+        north, east = cb * north - sb * east, sb * north + cb * east
     d, v = KS_DIRECTION_ESTIMATE, KS_FLOW_ESTIMATE
     if just_reset:
         ks[d], ks[d + 1], ks[v], ks[v + 1] = north, east, north, east

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from kite_env.envs.batch import KiteBatch, episode_length_kwargs
 from kite_env.envs.config import default_config
-from kite_env.envs.layout import END_NONE, OBS_HIGH, OBS_LOW
+from kite_env.envs.layout import END_NONE, KS_STEPS, OBS_HIGH, OBS_LOW
 from kite_env.envs.render import Renderer
 from kite_env.envs.step_kernel import env_step_single
 
@@ -116,10 +116,19 @@ class TidalKiteEnv(gym.Env):
     White noise of `angle_noise_deg` is added to azimuth, elevation, course, alpha and beta, of
     `speed_noise` (relative) to entries 2, 3 and 6, of `tension_noise` to the tension; the rates,
     rudder, depth margins and twist go without. The path features use the angles without their
-    noise. The noise is a pure function of a seed the env's generator draws at each reset (after
-    the scenario's draws, so the ideal sensors' stream is unchanged), the step and the entry. The
+    noise. `direction_bias_deg` (0 by default) misaligns the heading reference the flow is measured
+    in: every measurement is turned by it (clockwise seen from above), so the direction estimate
+    settles that far off the true flow direction, an error no averaging removes. The noise is a
+    pure function of a seed the env's generator draws at each reset (after the scenario's draws,
+    so the ideal sensors' stream is unchanged), the step and the entry. The
     physics, the episode ends, the power and load terms and `info` are the model's own under either
     sensors; the track task's reference eight is placed against the direction estimate.
+
+    `observation.delay_steps` (`k`, 0 by default, at most 100 control periods) delays what either
+    sensors give: the observation after step `t` is the measurement after step `t - k` (the reset's
+    for the first `k` steps), as a controller whose filters and telemetry take that long sees it.
+    The physics, the reward, the ends and `info` are not delayed, and nothing is drawn for it
+    (`kite_env.envs.delay`).
 
     ## Rewards
 
@@ -188,6 +197,8 @@ class TidalKiteEnv(gym.Env):
       and `site` (a site's name in `configs/sites/`, its TOML's path or a `kite_env.flow.site.Site`;
       `None` for none) and `site_time_s` (the record's time at the start, s);
     * `"start_depth_m"` (or `"depth"`): the start depth, m below the surface;
+    * `"observation_delay_steps"`: the observation's delay (control periods, 0-100) for the episode this
+      reset starts; the next reset without one goes back to `observation.delay_steps`;
     * `"design"`: a design name, path or `KiteDesign` for the episode this reset starts (the
       config's `design_overrides` apply to it; `env.config["design"]` reports it); the next reset
       without one flies the constructor's design again, so `reset(seed=s)` then matches a fresh env.
@@ -261,7 +272,7 @@ class TidalKiteEnv(gym.Env):
     | `limits` | scaled | m: `surface_m`, `seabed_m`, `margin_m` (below); `twist_turns` 2 |
     | `stall` | the design's | `alpha_deg` (the table's lift maximum), `speed_ratio` 1.0, `time_s` 3.0 |
     | `reward` | weights | the weights and the power scale (below) |
-    | `observation` | `path` False, `sensors` `"ideal"` | `path`: entries 18-20 in task `power` too; `sensors` |
+    | `observation` | `path` False, `sensors` `"ideal"`, `delay_steps` 0 | entries 18-20 in `power`; sensors; delay |
     | `path` | 60 x 24 deg, `"low"` | the reference figure eight: `width_deg`, `height_deg`, `placement` |
 
     The flow's ranges: `speed_m_s` 1.0-2.5 m/s, `direction_deg` 0-360, `turbulence_intensity`
@@ -273,7 +284,7 @@ class TidalKiteEnv(gym.Env):
     `over_tension` 1 above `tension_fraction` 0.8, `rudder_rate` 0.02, `envelope` 0.3,
     `termination` 10 and `termination_remaining` 1. The realistic sensors: `angle_noise_deg` 0.5,
     `speed_noise` 0.02, `tension_noise` 0.01, `flow_noise_m_s` 0.1, `flow_time_s` 30,
-    `direction_time_s` 120.
+    `direction_time_s` 120, `direction_bias_deg` 0.
 
     The symbols of the reward table map to these keys: `w_power` is `reward.power`, `w_track`
     `reward.track`, `sigma` `reward.track_sigma_deg`, `w_load` `reward.load`, `w_depth` `reward.depth_margin`, `zone`
@@ -378,6 +389,8 @@ class TidalKiteEnv(gym.Env):
             raise gym.error.ResetNeeded("call reset() before step()")
         reward, end, truncated = env_step_single(action_value(action), *self._step_args)
         b = self.batch
+        if b.delay.active:
+            b.delay.delay(b.obs, b.kites[:, KS_STEPS])
         b.ends[0] = end
         b.truncs[0] = truncated
         info = b.info(0)

@@ -99,13 +99,14 @@ def agent_hold_steps(ctl, dt: float) -> int:
 def run_episode(agent, scenario: dict, keep_trajectory: bool = False) -> dict[str, Any]:
     """Fly one scenario with an agent and measure it; see the module docstring. An agent's
     ``observation`` options (e.g. ``{"path": True}``, what a policy was trained to see) reach the
-    env, which measures the same either way; its ``control_period_s`` sets how long it holds an
+    env over the scenario's own (a scenario's sensors and delay hold for every agent), and the env
+    measures the same either way; its ``control_period_s`` sets how long it holds an
     action (:func:`agent_hold_steps`)."""
     sc = check_scenario(dict(scenario))
     kwargs = scenario_env_kwargs(sc)
     ctl = agent_for_design(agent, kwargs["design"].name)
-    if getattr(ctl, "observation", None):
-        kwargs["observation"] = ctl.observation
+    if getattr(ctl, "observation", None):          # over the scenario's own (its sensors, its delay)
+        kwargs["observation"] = {**kwargs.get("observation", {}), **ctl.observation}
     env = TidalKiteEnv(**kwargs)
     hold = agent_hold_steps(ctl, env.batch.dt)
     obs, info = env.reset(seed=int(sc.get("seed", 0)), options=scenario_options(sc))

@@ -149,3 +149,21 @@ def test_bad_sensor_settings_name_the_field_and_the_range():
         TidalKiteEnv(observation={"sensors": "perfect"})
     with pytest.raises(ValueError, match=r"observation.flow_time_s: .* outside the allowed range \(0.0, 100000.0\]"):
         TidalKiteEnv(observation={"flow_time_s": 0.0})
+
+
+def test_a_misaligned_heading_reference_biases_the_direction_estimate():
+    """With the heading reference turned by b, the estimate settles b clockwise of the true flow
+    direction (the same flight, unbiased, settles on the truth), the observed azimuth is off by
+    -b, and the physics is untouched: the same infos bit for bit under the same actions."""
+    quiet = {"sensors": "realistic", "flow_noise_m_s": 0.0, "angle_noise_deg": 0.0}
+    options = {"flow": {"direction_deg": 40.0, "speed_m_s": 1.6}}
+    true_obs, true_info = fly(TidalKiteEnv(observation=quiet, **STEADY), 200, options=options)
+    env = TidalKiteEnv(observation={**quiet, "direction_bias_deg": 12.0}, **STEADY)
+    obs, info = fly(env, 200, options=options)
+    assert info == true_info
+    e = env.batch.kites[0, KS_DIRECTION_ESTIMATE:KS_DIRECTION_ESTIMATE + 2]
+    assert np.degrees(np.arctan2(e[1], e[0])) == pytest.approx(52.0, abs=1e-6)
+    offset = np.degrees(obs[:, 0].astype(np.float64) - true_obs[:, 0])
+    np.testing.assert_allclose(offset, -12.0, atol=1e-3)
+    with pytest.raises(ValueError, match=r"observation.direction_bias_deg: .* \[-90.0, 90.0\]"):
+        TidalKiteEnv(observation={"direction_bias_deg": 120.0})
