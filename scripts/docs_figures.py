@@ -21,7 +21,8 @@ Jobs:
   slack water, predicted from the power curve above: ``cycle.png``, ``summary.json``;
 * ``benchmark_quick``: ``kite-env benchmark --agent baseline --suite quick``: its printed
   Markdown table as ``tables.txt`` (not ``.md``, so that Sphinx does not read it as a page of
-  its own), ``results.json``, ``trajectories.png``.
+  its own), ``results.json``, ``trajectories.png``;
+* ``benchmark_headroom``: the same for the headroom suite.
 """
 
 from __future__ import annotations
@@ -72,6 +73,11 @@ JOBS = {
     },
     "benchmark_quick": {
         "args": ["benchmark", "--agent", "baseline", "--suite", "quick", "--out", "{work}"],
+        "keep": ["results.json", "trajectories.png"],
+        "stdout": "tables.txt",
+    },
+    "benchmark_headroom": {
+        "args": ["benchmark", "--agent", "baseline", "--suite", "headroom", "--out", "{work}"],
         "keep": ["results.json", "trajectories.png"],
         "stdout": "tables.txt",
     },

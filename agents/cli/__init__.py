@@ -1,7 +1,7 @@
 """``kite-env COMMAND [ARGS]``: the project's command-line tools in one console command::
 
     kite-env simulate [--design ... --speed ... --rudder-deg ...]    one flight, thesis-style plots
-    kite-env benchmark --agent baseline|constant|random|MODEL --suite quick|full [--compare A B ...]
+    kite-env benchmark --agent baseline|constant|random|MODEL --suite quick|full|hard|headroom [--compare A B]
     kite-env train --algo ppo|sac|td3|tqc|recurrentppo|ars --config configs/train/ALGO.toml
                    [--total-timesteps N] [--time-budget-min M] [--cpu K] ...
     kite-env train --backend rllib --algo ppo [--total-timesteps N] [--env-runners K] ...   on Ray

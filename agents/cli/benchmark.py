@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from agents import BUILT_IN_AGENTS, make_agent
 from agents.cli.resources import add_resource_options, use_resources
+from kite_env._config import configs_dir
 from kite_env.evaluation.benchmark import aggregate, load_suite, run_episode
 from kite_env.evaluation.report import aggregate_table, table, write
 
@@ -82,7 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--agent", default="baseline")
     ap.add_argument("--compare", nargs="+", metavar="AGENT", help="agents side by side")
-    ap.add_argument("--suite", default="quick", help="a suite in configs/benchmark/ or a suite file")
+    suites = ", ".join(sorted(p.stem for p in (Path(configs_dir()) / "benchmark").glob("*.toml")))
+    ap.add_argument("--suite", default="quick", help=f"a suite in configs/benchmark/ ({suites}) or a suite file")
     ap.add_argument("--out", type=Path, default=None)
     add_resource_options(ap)
     return ap
