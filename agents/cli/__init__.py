@@ -10,9 +10,10 @@
     kite-env zoo-config [--check]                                     RL Zoo's YAML from configs/train/
     kite-env power-curve --design D --agent A [--site example]         power curve and annual energy
     kite-env tidal-cycle --design D [--agent A] [--cycles N]           whole tides with slack water
+    kite-env ceiling --design D --speed V [--out DIR]                  the optimal periodic orbit (the ceiling)
 
 ``kite-env COMMAND --help`` describes each. train and evaluate need the ``[rl]`` extra, train
-``--backend rllib`` the ``[rllib]`` one.
+``--backend rllib`` the ``[rllib]`` one, ceiling the ``[hydro]`` one.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ COMMANDS = {
     "zoo-config": "agents.cli.zoo_config",
     "power-curve": "agents.cli.power_curve",
     "tidal-cycle": "agents.cli.tidal_cycle",
+    "ceiling": "agents.cli.ceiling",
 }
 
 #: the module of each ``kite-env train --backend``: Stable-Baselines3's (the default) or RLlib's
