@@ -19,6 +19,9 @@ import json
 import sys
 from pathlib import Path
 
+from agents import make_agent
+from kite_env.ceiling.api import ceiling, write_ceiling
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``kite-env ceiling``."""
@@ -37,11 +40,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        from kite_env.ceiling.api import ceiling, write_ceiling
-    except ImportError as exc:
-        print(f"kite-env ceiling: {exc}", file=sys.stderr)
-        return 2
     if args.intervals is not None and not 4 <= args.intervals <= 2000:
         print(f"kite-env ceiling: --intervals {args.intervals} is outside the allowed range [4, 2000]", file=sys.stderr)
         return 2
@@ -49,8 +47,13 @@ def main(argv=None) -> int:
         print(f"kite-env ceiling: --degree {args.degree} is outside the allowed range [1, 9]", file=sys.stderr)
         return 2
     print(f"flying the baseline on {args.design} at {args.speed:g} m/s until its figure eight repeats ...", flush=True)
-    record = ceiling(args.design, args.speed, n_intervals=args.intervals, degree=args.degree,
-                     max_iter=args.max_iter, print_level=0 if args.quiet else 5)
+    try:
+        record = ceiling(make_agent("baseline", design=args.design), args.design, args.speed,
+                         n_intervals=args.intervals, degree=args.degree, max_iter=args.max_iter,
+                         print_level=0 if args.quiet else 5)
+    except ImportError as exc:                 # casadi, the [hydro] extra's
+        print(f"kite-env ceiling: {exc}", file=sys.stderr)
+        return 2
     out = args.out or Path("out/ceiling") / f"{args.design}_{args.speed:g}"
     path = write_ceiling(record, out)
     keys = ("mean_power_w", "replay_mean_power_w", "baseline_mean_power_w", "period_s", "replay_error",

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from kite_env.ceiling import require_casadi
 from kite_env.ceiling.baseline_orbit import BaselineOrbit, fly_baseline_orbit
 from kite_env.ceiling.collocation import limits_of, solve_orbit
+from kite_env.ceiling.plots import orbit_figure
 from kite_env.ceiling.replay import replay
 from kite_env.design.kite_design import KiteDesign, load_design
 from kite_env.envs.batch import depth_limits
@@ -29,15 +31,18 @@ def plant_at(design: KiteDesign, speed_m_s: float, water_depth_m: float) -> tupl
     return KitePlant(design, flow), (float(speed_m_s), 0.0, 0.0)
 
 
-def ceiling(design: str | KiteDesign, speed_m_s: float, n_intervals: int | None = None, degree: int = 3,
+def ceiling(agent, design: str | KiteDesign, speed_m_s: float, n_intervals: int | None = None, degree: int = 3,
             max_iter: int = 400, print_level: int = 5, baseline: BaselineOrbit | None = None) -> dict:
-    """Solve and replay the ceiling of ``design`` at a steady flow of ``speed_m_s``. ``n_intervals``
-    defaults to one interval per 0.4 s of the baseline's period. Returns the record of
-    ``ceiling.json`` with the arrays for the figures under ``"series"``."""
+    """Solve and replay the ceiling of ``design`` at a steady flow of ``speed_m_s``, starting from
+    the orbit ``agent`` flies there (the baseline: ``agents.make_agent("baseline", design=...)``),
+    or from ``baseline`` if given. ``n_intervals`` defaults to one interval per 0.4 s of the
+    baseline's period. Returns the record of ``ceiling.json`` with the arrays for the figures
+    under ``"series"``."""
+    require_casadi()
     kite = design if isinstance(design, KiteDesign) else load_design(design)
     if not (math.isfinite(speed_m_s) and 0.2 <= speed_m_s <= 5.0):
         raise ValueError(f"speed_m_s: {speed_m_s} is outside the allowed range [0.2, 5] m/s")
-    orbit = baseline if baseline is not None else fly_baseline_orbit(kite, speed_m_s)
+    orbit = baseline if baseline is not None else fly_baseline_orbit(agent, kite, speed_m_s)
     plant, flow_ned = plant_at(kite, speed_m_s, orbit.water_depth_m)
     surface_m, seabed_m, _ = depth_limits(kite, default_config()["limits"])
     limits = limits_of(plant, seabed_m, surface_m)
@@ -78,8 +83,6 @@ def ceiling(design: str | KiteDesign, speed_m_s: float, n_intervals: int | None 
 
 def write_ceiling(record: dict, out: str | Path) -> Path:
     """``ceiling.json`` and the figures (``orbit.png``) of a :func:`ceiling` record into ``out``."""
-    from kite_env.ceiling.plots import orbit_figure
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = {k: v for k, v in record.items() if k != "series"}

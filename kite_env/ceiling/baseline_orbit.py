@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kite_env.design.kite_design import KiteDesign, load_design
+from kite_env.evaluation.benchmark import run_episode
 from kite_env.evaluation.energy import default_conditions
 
 FLOW_DIRECTION_DEG = 0.0      # towards north: the crosswind axis is east (NED y)
@@ -59,14 +60,11 @@ def scenario(design: KiteDesign, speed_m_s: float, duration_s: float) -> dict:
                      "shear_exponent": 0.0, "water_depth_m": water, "amplitude": 0.0}}
 
 
-def fly_baseline_orbit(design: str | KiteDesign, speed_m_s: float, duration_s: float = 400.0) -> BaselineOrbit:
-    """Fly the baseline with its design's config for ``duration_s`` and cut its last full cycle;
-    a ``ValueError`` if the flight ends early or makes fewer than three cycles."""
-    from agents import make_agent  # agents depends on kite_env, not the reverse
-    from kite_env.evaluation.benchmark import run_episode
-
+def fly_baseline_orbit(agent, design: str | KiteDesign, speed_m_s: float, duration_s: float = 400.0) -> BaselineOrbit:
+    """Fly ``agent`` (the baseline with its design's config: ``agents.make_agent("baseline",
+    design=...)``) for ``duration_s`` and cut its last full cycle; a ``ValueError`` if the flight
+    ends early or makes fewer than three cycles."""
     kite = design if isinstance(design, KiteDesign) else load_design(design)
-    agent = make_agent("baseline", design=kite.name)
     result = run_episode(agent, scenario(kite, speed_m_s, duration_s), keep_trajectory=True)
     tr = result["trajectory"]
     traj = tr["plant"]
