@@ -63,7 +63,7 @@ def ceiling(agent, design: str | KiteDesign, speed_m_s: float, n_intervals: int 
         "limits": vars(limits),
         "smooth_branch": {
             "least_margin_at_collocation_points": margins,
-            "on_branch": bool(min(margins.values()) >= -1e-6),
+            "on_branch": opt.points["feasible"],
             "replay_least_tension_n": float(flown["tension_n"].min()),
             "replay_peak_shaft_power_over_rated": float(flown["shaft_power_w"].max() / rated_shaft),
             "replay_peak_contact_normal_n": float(flown["contact_normal_n"].max()),

@@ -13,7 +13,7 @@ at the interval's start) and deflections ``|delta|, |u| <= delta_max`` are const
 The orbit closes: the state at ``T`` equals the one at 0 (the quaternion's vector part and a unit
 quaternion at 0: its norm is conserved, so closing all four would repeat a constraint), and its
 phase is fixed by starting in the flow's plane (east position 0). At every collocation point the
-kite stays inside the env's depth limits, the tension below the breaking load over the safety
+kite stays inside the env's depth limits (by ``DEPTH_BACKOFF_M``), the tension below the breaking load over the safety
 factor, and on the smooth branch (:func:`~kite_env.ceiling.casadi_model.branch_margins`), the
 envelope with a small back-off so the replay's states between the points stay inside as well.
 IPOPT maximises the mean electrical power over the period, starting from the baseline's orbit.
@@ -41,6 +41,9 @@ from kite_env.plant.layout import (
 
 SAFETY_FACTOR = 1.5           # on the breaking load: the baseline's (its depowering aims at 1/1.5)
 ENVELOPE_BACKOFF = 0.02       # of each surface input's range, kept free at the collocation points
+# kept free inside each depth limit, as the baseline's tuning keeps its flights (scripts/tune_baseline.py):
+# the open-loop replay drifts from the optimum by a metre or two over a period
+DEPTH_BACKOFF_M = 2.0
 #: the state's typical magnitudes (velocity, position, rates, quaternion, rudder), the NLP's scaling
 STATE_SCALE = np.array([10.0, 3.0, 3.0, 100.0, 100.0, 30.0, 0.3, 0.3, 0.3, 1.0, 1.0, 1.0, 1.0, 0.3])
 # the closing conditions: every state but the quaternion's scalar part
@@ -64,7 +67,8 @@ class Limits:
 class Orbit:
     """A solved orbit: the period, the states at the interval starts ``x (N + 1, 14)`` (the last
     column the rudder), the command per interval ``u (N,)``, the outputs at all collocation points
-    (``t``, ``power_w``, ``tension_n``, ...) and the solver's record."""
+    (``t``, ``power_w``, ``tension_n``, ...; ``least_margin`` the least of each constraint's margin,
+    in its unit) and the solver's record."""
 
     period_s: float
     x: np.ndarray
@@ -127,8 +131,8 @@ def interval_function(plant, flow_ned, limits: Limits, degree: int):
             m[f"{name}_above_low"] -= ENVELOPE_BACKOFF * span[k]
             m[f"{name}_below_high"] -= ENVELOPE_BACKOFF * span[k]
         height = -xs[r][X_POSITION + 2]
-        m["seabed_m"] = height - max(limits.seabed_m, contact_reach_m(prm))
-        m["surface_m"] = limits.water_depth_m - height - limits.surface_m
+        m["seabed_m"] = height - max(limits.seabed_m + DEPTH_BACKOFF_M, contact_reach_m(prm))
+        m["surface_m"] = limits.water_depth_m - height - limits.surface_m - DEPTH_BACKOFF_M
         m["tension_below_limit_n"] = limits.tension_n - out["tension_n"]
         m["rudder_rate_up"] = limits.rudder_rate_rad_s - delta_dot
         m["rudder_rate_down"] = limits.rudder_rate_rad_s + delta_dot
@@ -242,7 +246,9 @@ def solve_orbit(plant, flow_ned, orbit: BaselineOrbit, limits: Limits, n_interva
     t_pts = ((np.arange(n_intervals)[:, None] + tau[None, 1:]) * period / n_intervals).ravel()
     out = np.array(point_outputs(plant, flow_ned).map(n_intervals * degree)(xc_opt.T)).T
     points = {"t": t_pts, "x": xc_opt, **{k: out[:, i] for i, k in enumerate(OUTPUTS)},
-              "least_margin": {k: float(margins[:, i].min()) for i, k in enumerate(names)}}
+              "least_margin": {k: float(margins[:, i].min()) * _margin_scale(k, limits) for i, k in enumerate(names)},
+              # every margin met to IPOPT's tolerance, in the scaled units the solver saw
+              "feasible": bool(margins.min() >= -1e-6)}
     record = {"status": stats["return_status"], "success": bool(stats["success"]),
               "iterations": int(stats["iter_count"]), "solve_time_s": wall, "n_intervals": n_intervals,
               "degree": degree, "variables": int(w.numel()), "constraints": int(g.shape[0]),

@@ -1,7 +1,7 @@
 """The optimum's rudder history flown open loop on the compiled plant (:doc:`/ceiling`).
 
 From the optimum's state at ``t = 0`` (its rudder angle included) each interval's command is held
-for the interval's length by :meth:`kite_env.plant.KitePlant.actuated_step` (the kernel's RK4
+for the interval's length by :meth:`kite_env.plant.kite_plant.KitePlant.actuated_step` (the kernel's RK4
 substeps, the actuator's lag and limits, sample and hold per substep), ``substeps`` steps to an
 interval so the power is sampled finely; no feedback. The mean electrical power is the trapezoid
 of the samples over the period.

@@ -22,3 +22,13 @@ def test_radau_scheme_is_exact_on_polynomials(degree):
     high = np.poly1d(rng.normal(size=2 * degree - 1))
     assert b[0] == pytest.approx(0.0, abs=1e-12)
     assert high(tau) @ b == pytest.approx(np.polyint(high)(1.0), rel=1e-10)
+
+
+def test_without_casadi_the_ceiling_names_the_extra_and_the_core_imports(monkeypatch):
+    import sys
+
+    from kite_env.ceiling import require_casadi
+    monkeypatch.setitem(sys.modules, "casadi", None)          # as if the [hydro] extra were missing
+    with pytest.raises(ImportError, match=r"\[hydro\]"):
+        require_casadi()
+    import kite_env.ceiling.api  # noqa: F401  (imports casadi only when a ceiling is computed)
