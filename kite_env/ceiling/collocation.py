@@ -155,7 +155,8 @@ def _margin_scale(name: str, limits: Limits) -> float:
 
 
 def point_outputs(plant, flow_ned):
-    """A CasADi Function of one state (14) giving the :data:`OUTPUTS` (for the result's record)."""
+    """A CasADi Function of one state (14) giving the :data:`~kite_env.ceiling.casadi_model.OUTPUTS`
+    (for the result's record)."""
     ca = require_casadi()
     x = ca.SX.sym("x", STATE_SIZE + 1)
     _, out = casadi_rhs(plant.prm, plant.design.hydro, flow_ned, x[:STATE_SIZE], x[STATE_SIZE])
