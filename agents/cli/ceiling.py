@@ -9,7 +9,8 @@ and from it solves the periodic optimal-control problem of the same plant by dir
 rudder history open loop on the compiled plant. Writes ``ceiling.json`` (the optimum's mean power,
 its replay's, the baseline's, the period, the solver's status, iterations and time, the smooth
 branch's margins), ``orbit.png`` (the orbit against the baseline's) and ``orbit.npz`` to ``--out``
-(default ``out/ceiling/<design>_<speed>``).
+(default ``out/ceiling/<design>_<speed>``). Exits with 1 if the optimum or its replay left the
+smooth branch (a slack tether, the turbine at rated, seabed contact, outside the table).
 """
 
 from __future__ import annotations
@@ -60,6 +61,12 @@ def main(argv=None) -> int:
             "baseline_fraction_of_ceiling")
     print(json.dumps({**{k: record[k] for k in keys}, "solver": record["solver"]}, indent=1))
     print(f"wrote {path} and {out}/orbit.png")
+    if not record["smooth_branch"]["holds"]:
+        print("kite-env ceiling: the orbit or its replay left the smooth branch (slack tether, turbine at rated, "
+              "seabed contact or outside the table): see smooth_branch in ceiling.json", file=sys.stderr)
+        return 1
+    if not record["solver"]["success"]:
+        print(f"kite-env ceiling: IPOPT ended with {record['solver']['status']}", file=sys.stderr)
     return 0
 
 

@@ -77,6 +77,11 @@ def ceiling(agent, design: str | KiteDesign, speed_m_s: float, n_intervals: int 
         "peak_tension_n": float(np.max(opt.points["tension_n"])),
         "baseline_peak_tension_n": float(np.max(orbit.tension_n)),
     }
+    sb = record["smooth_branch"]
+    # the optimum and its replay on the smooth branch: what makes the CasADi model the compiled plant
+    sb["holds"] = bool(sb["on_branch"] and sb["replay_least_tension_n"] > 0.0
+                       and sb["replay_peak_shaft_power_over_rated"] < 1.0 and sb["replay_peak_contact_normal_n"] == 0.0
+                       and sb["replay_envelope_exceeded_fraction"] == 0.0)
     record["series"] = {"optimum": opt, "replay": flown, "baseline": orbit}
     return record
 
