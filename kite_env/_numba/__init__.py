@@ -14,5 +14,11 @@ JIT = {"cache": True, "nogil": True}
 # side: left to LLVM they stay calls that pass their tuples through memory, 7 % slower per
 # right-hand side, scripts/rhs_cost.py)
 JIT_INLINE = {**JIT, "inline": "always"}
+# a kernel that allocates nothing and only reads and writes the arrays handed to it, compiled
+# without numba's reference counting: with it, each call of the kernel takes and releases a
+# reference to every array it passes on (a call and an atomic add each; a steady flow's
+# evaluation 71 ns with them, 27 ns without, scripts/rhs_cost.py's machine). numba refuses to
+# compile an allocation under this flag set, so it cannot hide a leak
+JIT_NO_REFCOUNT = {**JIT, "_nrt": False}
 # a kernel whose ``prange`` loop runs over numba's threads
 JIT_PARALLEL = {**JIT, "parallel": True}

@@ -96,6 +96,38 @@ def weighted_rows(typingctx, rows, t0, weights, q0, q1, basis, u0, n4):
 DOT_LANES = 4         # partial sums of :func:`dot` (one AVX2 vector)
 
 
+def _dots(context, builder, arrays, pairs):
+    """The sums ``sum_i a[i] b[i]`` of :func:`dot` for each ``(a, b)`` of ``pairs`` (indices into
+    ``arrays``, array values), over the first array's length, in one loop: one vector accumulator
+    per pair, so the pairs' chains of fused multiply-adds run side by side, each in :func:`dot`'s
+    order."""
+    n = builder.extract_value(arrays[0].shape, 0)
+    vec = ir.VectorType(ir.DoubleType(), DOT_LANES)
+    zero = ir.Constant(vec, [0.0] * DOT_LANES)
+    lanes = ir.Constant(n.type, DOT_LANES)
+    as_vec = [builder.bitcast(arr.data, vec.as_pointer()) for arr in arrays]
+    acc = [cgutils.alloca_once_value(builder, zero) for _ in pairs]
+    groups = builder.sdiv(n, lanes)
+    with cgutils.for_range(builder, groups) as loop:
+        loaded = [builder.load(builder.gep(p, [loop.index]), align=8) for p in as_vec]
+        for (i, j), a in zip(pairs, acc, strict=True):
+            builder.store(_vector_fma(builder, loaded[i], loaded[j], builder.load(a)), a)
+    i32 = ir.IntType(32)
+    totals = []
+    for a in acc:
+        v = builder.load(a)
+        lane = [builder.extract_element(v, ir.Constant(i32, k)) for k in range(DOT_LANES)]
+        totals.append(cgutils.alloca_once_value(builder, builder.fadd(builder.fadd(lane[0], lane[1]),
+                                                                      builder.fadd(lane[2], lane[3]))))
+    with cgutils.for_range_slice(builder, builder.mul(groups, lanes), n, ir.Constant(n.type, 1),
+                                 inc=True) as (k, _):
+        for (i, j), total in zip(pairs, totals, strict=True):
+            x = builder.load(builder.gep(arrays[i].data, [k]))
+            y = builder.load(builder.gep(arrays[j].data, [k]))
+            builder.store(builder.fma(x, y, builder.load(total)), total)
+    return [builder.load(total) for total in totals]
+
+
 @intrinsic
 def dot(typingctx, a, b):
     """``sum_i a[i] b[i]`` over ``len(a)`` (``b`` at least as long), C-contiguous float64 arrays:
@@ -107,30 +139,23 @@ def dot(typingctx, a, b):
     sig = types.float64(a, b)
 
     def codegen(context, builder, signature, args):
-        a_arr = context.make_array(signature.args[0])(context, builder, args[0])
-        b_arr = context.make_array(signature.args[1])(context, builder, args[1])
-        n = builder.extract_value(a_arr.shape, 0)
-        vec = ir.VectorType(ir.DoubleType(), DOT_LANES)
-        zero = ir.Constant(vec, [0.0] * DOT_LANES)
-        lanes = ir.Constant(n.type, DOT_LANES)
-        a_vec = builder.bitcast(a_arr.data, vec.as_pointer())
-        b_vec = builder.bitcast(b_arr.data, vec.as_pointer())
-        acc = cgutils.alloca_once_value(builder, zero)
-        groups = builder.sdiv(n, lanes)
-        with cgutils.for_range(builder, groups) as loop:
-            x = builder.load(builder.gep(a_vec, [loop.index]), align=8)
-            y = builder.load(builder.gep(b_vec, [loop.index]), align=8)
-            builder.store(_vector_fma(builder, x, y, builder.load(acc)), acc)
-        v = builder.load(acc)
-        i32 = ir.IntType(32)
-        lane = [builder.extract_element(v, ir.Constant(i32, k)) for k in range(DOT_LANES)]
-        total = cgutils.alloca_once_value(builder, builder.fadd(builder.fadd(lane[0], lane[1]),
-                                                                builder.fadd(lane[2], lane[3])))
-        with cgutils.for_range_slice(builder, builder.mul(groups, lanes), n, ir.Constant(n.type, 1),
-                                     inc=True) as (i, _):
-            x = builder.load(builder.gep(a_arr.data, [i]))
-            y = builder.load(builder.gep(b_arr.data, [i]))
-            builder.store(builder.fma(x, y, builder.load(total)), total)
-        return builder.load(total)
+        arrays = [context.make_array(t)(context, builder, v) for t, v in zip(signature.args, args, strict=True)]
+        return _dots(context, builder, arrays, [(0, 1)])[0]
+
+    return sig, codegen
+
+
+@intrinsic
+def dot_3x2(typingctx, a0, a1, a2, b0, b1):
+    """``(a0 . b0, a1 . b0, a2 . b0, a0 . b1, a1 . b1, a2 . b1)``, each bit for bit :func:`dot`'s,
+    over ``len(a0)`` (the others at least as long), in one pass over the arrays."""
+    if not all(_is_c_array(x, 1) for x in (a0, a1, a2, b0, b1)):
+        return None
+    sig = types.UniTuple(types.float64, 6)(a0, a1, a2, b0, b1)
+
+    def codegen(context, builder, signature, args):
+        arrays = [context.make_array(t)(context, builder, v) for t, v in zip(signature.args, args, strict=True)]
+        sums = _dots(context, builder, arrays, [(0, 3), (1, 3), (2, 3), (0, 4), (1, 4), (2, 4)])
+        return context.make_tuple(builder, signature.return_type, sums)
 
     return sig, codegen

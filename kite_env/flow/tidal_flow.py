@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
-from kite_env._numba import JIT
+from kite_env._numba import JIT_INLINE, JIT_NO_REFCOUNT
 from kite_env._numba.layout import Layout
 from kite_env.flow.site import SiteTable
 from kite_env.flow.turbulence import SCRATCH_SIZE, draw_modes, empty_modes, min_length_m, mode_sum_t
@@ -107,7 +107,7 @@ FLOW_ROW.check_bound(globals(), "F_")
 MIN_HEIGHT_M = 0.5
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _segment(site_t, k, t):
     """Index ``i`` of the record segment ``[site_t[k, i], site_t[k, i + 1])`` holding ``t``, clamped
     to the first and last segments (bisection: records are days long)."""
@@ -121,7 +121,7 @@ def _segment(site_t, k, t):
     return lo
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _site_mean(site_v, site_t, site_h, k, t, h):
     """Bilinear north/east velocity of site table ``k`` at record time ``t`` and its t and h
     derivatives."""
@@ -148,7 +148,14 @@ def _site_mean(site_v, site_t, site_h, k, t, h):
     return vn, ve, vn_t, ve_t, vn_h, ve_h
 
 
-@njit(**JIT)
+@njit(**JIT_INLINE)
+def _constituent(t, s, s_t, amplitude, omega, phase):
+    """``s`` and ``s_t`` with a constituent ``amplitude sin(omega t + phase)`` added."""
+    ph = omega * t + phase
+    return s + amplitude * math.sin(ph), s_t + amplitude * omega * math.cos(ph)
+
+
+@njit(**JIT_INLINE)
 def mean_flow_t(t, z, row, site_v, site_t, site_h):
     """The mean (not turbulent) flow at time ``t`` and depth coordinate ``z`` with its rates.
 
@@ -189,11 +196,13 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
             speed_t = 0.0
             speed_h = 0.0
     else:                                           # the direction is fixed between the tides
-        ph = row[F_ANGULAR_FREQUENCY] * t + row[F_PHASE]
-        ph2 = row[F_ANGULAR_FREQUENCY_2] * t + row[F_PHASE_2]
-        s = row[F_MEAN_SPEED] + row[F_AMPLITUDE] * math.sin(ph) + row[F_AMPLITUDE_2] * math.sin(ph2)
-        s_t = (row[F_AMPLITUDE] * row[F_ANGULAR_FREQUENCY] * math.cos(ph)
-               + row[F_AMPLITUDE_2] * row[F_ANGULAR_FREQUENCY_2] * math.cos(ph2))
+        s, s_t = row[F_MEAN_SPEED], 0.0
+        # a constituent of zero amplitude adds nothing: its sine and cosine (a fifth of a steady
+        # flow's right-hand side when evaluated) are skipped
+        if row[F_AMPLITUDE] != 0.0:
+            s, s_t = _constituent(t, s, s_t, row[F_AMPLITUDE], row[F_ANGULAR_FREQUENCY], row[F_PHASE])
+        if row[F_AMPLITUDE_2] != 0.0:
+            s, s_t = _constituent(t, s, s_t, row[F_AMPLITUDE_2], row[F_ANGULAR_FREQUENCY_2], row[F_PHASE_2])
         if s >= 0.0:
             ec, es = row[F_FLOOD_COS], row[F_FLOOD_SIN]
         else:
@@ -208,7 +217,7 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h, h, shear, dshear
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _site_displacement(site_v, site_t, k, j, t):
     """Displacement (north, east) of the water at record height columns ``j`` and ``j + 1`` of site
     table ``k`` from its first time to record time ``t`` (one segment lookup for both): the running
@@ -229,14 +238,14 @@ def _site_displacement(site_v, site_t, k, j, t):
             _segment_integral(site_v, k, i, i1, j + 1, 1, tau, g))
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _segment_integral(site_v, k, i, i1, col, axis, tau, g):
     """Running integral at record time ``i`` plus ``tau v_i + g (v_i1 - v_i)``, of one component."""
     v0 = site_v[k, i, col, axis]
     return site_v[k, i, col, 2 + axis] + tau * v0 + g * (site_v[k, i1, col, axis] - v0)
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     """Displacement (north, east) of the water at height ``h`` from record time ``t0`` to ``t0 + t``
     in site table ``k`` (the exact integral of its bilinear velocity)."""
@@ -250,7 +259,7 @@ def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     return ((1.0 - fh) * (a0n - b0n) + fh * (a1n - b1n), (1.0 - fh) * (a0e - b0e) + fh * (a1e - b1e))
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def _abs_tide_integral(theta, row):
     """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP_CROSSING`` to ``theta`` (a tide whose
     speed changes sign): whole periods, then the positive part and the negative part."""
@@ -265,7 +274,7 @@ def _abs_tide_integral(theta, row):
     return turns * row[F_TIDE_PERIOD_INTEGRAL] + part
 
 
-@njit(**JIT)
+@njit(**JIT_INLINE)
 def tide_advection_t(t, row):
     """``(int_0^t s+ dt, int_0^t s- dt)``: the water's travel towards the flood and towards the ebb
     direction since t = 0, per unit shear factor (``s+``, ``s-`` the positive and negative parts
@@ -288,7 +297,7 @@ def tide_advection_t(t, row):
     return 0.5 * (travel + signed), 0.5 * (travel - signed)
 
 
-@njit(**JIT)
+@njit(**JIT_INLINE)
 def advection_t(t, row, site_v, site_t, site_h):
     """The frozen field's displacement ``X_c(t)`` (north, east) since t = 0: the water's at the
     convection height (a site table: since its record time at t = 0)."""
@@ -301,7 +310,7 @@ def advection_t(t, row, site_v, site_t, site_h):
             shear * (flood * row[F_FLOOD_SIN] + ebb * row[F_EBB_SIN]))
 
 
-@njit(**JIT)
+@njit(**JIT_INLINE)
 def _convection(t, vn, ve, speed, speed_t, shear, row, site_v, site_t, site_h):
     """The convection velocity ``U_c(t)`` (north, east), the mean flow at the convection height,
     with its speed and the speed's rate; ``vn, ve, speed, speed_t, shear`` are the tide's at the
@@ -317,7 +326,7 @@ def _convection(t, vn, ve, speed, speed_t, shear, row, site_v, site_t, site_h):
     return vn * ratio, ve * ratio, speed * ratio, speed_t * ratio
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h, scratch):
     """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
     path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``;

@@ -41,8 +41,8 @@ import math
 import numpy as np
 from numba import njit
 
-from kite_env._numba import JIT, JIT_INLINE
-from kite_env._numba.simd import dot, fma
+from kite_env._numba import JIT_INLINE, JIT_NO_REFCOUNT
+from kite_env._numba.simd import dot_3x2, fma
 
 N_MODES = 64                       # 16 groups of four (each group's covariance is isotropic)
 GROUP = 4
@@ -171,7 +171,9 @@ def _sincos(theta):
     """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
     17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]) by Horner's rule in fused
     multiply-adds, then doubled."""
-    h = 0.5 * (theta - 2.0 * math.pi * math.floor(theta * _INV_TWO_PI + 0.5))
+    # np.floor keeps the turn count a float: math.floor's integer costs a round trip through the
+    # integer unit, lane by lane, which the vectorised loop cannot do in its vectors
+    h = 0.5 * (theta - 2.0 * math.pi * np.floor(theta * _INV_TWO_PI + 0.5))
     h2 = h * h
     s = fma(h2, 2.8114572543455206e-15, -7.6471637318198164e-13)
     s = fma(h2, s, 1.6059043836821613e-10)
@@ -193,13 +195,13 @@ def _sincos(theta):
     return c * c - s * s, 2.0 * s * c
 
 
-@njit(**JIT)
+@njit(**JIT_NO_REFCOUNT)
 def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
     """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s);
     ``scratch`` holds at least :data:`~kite_env.flow.turbulence.SCRATCH_SIZE` floats.
 
     Two passes: each mode's cosine and rate into ``scratch`` (independent iterations, which the
-    compiler vectorises), then the sums over the modes (``kite_env._numba.simd.dot``).
+    compiler vectorises), then the six sums over the modes in one pass (``kite_env._numba.simd.dot_3x2``).
 
     Returns ``(g_n, g_e, g_d, gdot_n, gdot_e, gdot_d)``.
     """
@@ -211,6 +213,5 @@ def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
         c, s = _sincos(kn[i] * xi_n + ke[i] * xi_e + kd[i] * xi_d + phase[i])
         cosines[i] = c
         rates[i] = s * (kn[i] * w_n + ke[i] * w_e + kd[i] * w_d)
-    an, ae, ad = modes[4], modes[5], modes[6]
-    return (dot(an, cosines), dot(ae, cosines), dot(ad, cosines),
-            -dot(an, rates), -dot(ae, rates), -dot(ad, rates))
+    gn, ge, gd, rn, re, rd = dot_3x2(modes[4], modes[5], modes[6], cosines, rates)
+    return gn, ge, gd, -rn, -re, -rd
