@@ -168,30 +168,29 @@ SCRATCH_SIZE = 2 * N_MODES          #: floats of scratch :func:`mode_sum_t` need
 
 @njit(**JIT_INLINE)
 def _sincos(theta):
-    """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], Taylor series of the half angle (to its
-    17th and 18th powers, absolute error under 1e-13 over [-pi/2, pi/2]) by Horner's rule in fused
-    multiply-adds, then doubled."""
+    """``(cos, sin)`` of ``theta``: reduced to [-pi, pi], the half angle's ``sin(h) / h`` and
+    ``cos(h)`` as polynomials of degree 7 in ``h^2`` (least-squares fits at Chebyshev nodes over
+    [-pi/2, pi/2]) by Horner's rule in fused multiply-adds, then doubled: absolute error under
+    1e-14 over [-pi, pi], and beyond it the reduction's, about ``|theta|`` times 1.2e-16 (the
+    rounding ``theta`` carries itself; tests/flow/test_flow.py)."""
     # np.floor keeps the turn count a float: math.floor's integer costs a round trip through the
     # integer unit, lane by lane, which the vectorised loop cannot do in its vectors
     h = 0.5 * (theta - 2.0 * math.pi * np.floor(theta * _INV_TWO_PI + 0.5))
     h2 = h * h
-    s = fma(h2, 2.8114572543455206e-15, -7.6471637318198164e-13)
-    s = fma(h2, s, 1.6059043836821613e-10)
-    s = fma(h2, s, -2.5052108385441720e-08)
-    s = fma(h2, s, 2.7557319223985893e-06)
-    s = fma(h2, s, -1.9841269841269841e-04)
-    s = fma(h2, s, 8.3333333333333332e-03)
-    s = fma(h2, s, -1.6666666666666666e-01)
-    s = h * fma(h2, s, 1.0)
-    c = fma(h2, -1.5619206968586225e-16, 4.7794773323873853e-14)
-    c = fma(h2, c, -1.1470745597729725e-11)
-    c = fma(h2, c, 2.0876756987868100e-09)
-    c = fma(h2, c, -2.7557319223985888e-07)
-    c = fma(h2, c, 2.4801587301587302e-05)
-    c = fma(h2, c, -1.3888888888888889e-03)
-    c = fma(h2, c, 4.1666666666666664e-02)
-    c = fma(h2, c, -0.5)
-    c = fma(h2, c, 1.0)
+    s = fma(h2, -7.352921759714556e-13, 1.604611306168664e-10)
+    s = fma(h2, s, -2.5051803091204754e-08)
+    s = fma(h2, s, 2.7557315072880714e-06)
+    s = fma(h2, s, -0.0001984126980896311)
+    s = fma(h2, s, 0.008333333333198602)
+    s = fma(h2, s, -0.1666666666666401)
+    s = h * fma(h2, s, 0.9999999999999984)
+    c = fma(h2, -1.1009349841211289e-11, 2.0858439150242257e-09)
+    c = fma(h2, c, -2.75569395469824e-07)
+    c = fma(h2, c, 2.4801582939393112e-05)
+    c = fma(h2, c, -0.0013888888861681142)
+    c = fma(h2, c, 0.04166666666583436)
+    c = fma(h2, c, -0.4999999999999036)
+    c = fma(h2, c, 0.9999999999999981)
     return c * c - s * s, 2.0 * s * c
 
 

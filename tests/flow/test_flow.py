@@ -4,9 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from kite_env.flow.tidal_flow import SiteTable, TidalFlow, flow_eval_t
-from kite_env.flow.turbulence import KE_TIMES_L, N_MODES, SCRATCH_SIZE, energy_spectrum_shape, kept_band
+from kite_env.flow.turbulence import KE_TIMES_L, N_MODES, SCRATCH_SIZE, _sincos, energy_spectrum_shape, kept_band
 
 
 def at_height(h):
@@ -202,6 +203,27 @@ def test_turbulence_is_divergence_free(case):
         terms.extend(diagonal)
     assert math.sqrt(np.mean(np.square(terms))) > 1e-3             # the field has gradients to see
     assert math.sqrt(np.mean(np.square(divergence))) < 0.02 * math.sqrt(np.mean(np.square(terms)))
+
+
+@njit
+def _sincos_of(theta):
+    out = np.empty((2, theta.size))
+    for i in range(theta.size):
+        out[0, i], out[1, i] = _sincos(theta[i])
+    return out
+
+
+@pytest.mark.parametrize("span", [math.pi, 1e4])
+def test_the_modes_sincos_is_accurate_to_its_stated_bound(span):
+    """The modes' sine and cosine against extended-precision ones: under 1e-14 over [-pi, pi],
+    and beyond it within the reduction's rounding, ``|theta|`` times 1.2e-16 (there ``theta``
+    itself is rounded by as much; 2.5e-16 allowed)."""
+    theta = np.concatenate([np.linspace(-span, span, 400_001), [-math.pi, -0.5 * math.pi, 0.0, 0.5 * math.pi]])
+    reference = theta.astype(np.longdouble)
+    got = _sincos_of(theta)
+    bound = 1e-14 + 2.5e-16 * np.abs(theta)
+    assert np.all(np.abs(got[0] - np.cos(reference)) < bound)
+    assert np.all(np.abs(got[1] - np.sin(reference)) < bound)
 
 
 def pooled_correlation(separation_m, length_m, seeds=range(12), pairs=1500):
