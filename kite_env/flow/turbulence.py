@@ -175,7 +175,7 @@ def _sincos(theta):
     rounding ``theta`` carries itself; tests/flow/test_flow.py)."""
     # np.floor keeps the turn count a float: math.floor's integer costs a round trip through the
     # integer unit, lane by lane, which the vectorised loop cannot do in its vectors
-    h = 0.5 * (theta - 2.0 * math.pi * np.floor(theta * _INV_TWO_PI + 0.5))
+    h = fma(-math.pi, np.floor(fma(theta, _INV_TWO_PI, 0.5)), 0.5 * theta)
     h2 = h * h
     s = fma(h2, -7.352921759714556e-13, 1.604611306168664e-10)
     s = fma(h2, s, -2.5051803091204754e-08)
@@ -191,7 +191,7 @@ def _sincos(theta):
     c = fma(h2, c, 0.04166666666583436)
     c = fma(h2, c, -0.4999999999999036)
     c = fma(h2, c, 0.9999999999999981)
-    return c * c - s * s, 2.0 * s * c
+    return fma(c, c, -(s * s)), (s + s) * c
 
 
 @njit(**JIT_NO_REFCOUNT)
@@ -209,8 +209,9 @@ def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
     rates = scratch[n:2 * n]
     kn, ke, kd, phase = modes[0], modes[1], modes[2], modes[3]
     for i in range(n):
-        c, s = _sincos(kn[i] * xi_n + ke[i] * xi_e + kd[i] * xi_d + phase[i])
+        # fused: without fastmath the compiler keeps each product and sum apart
+        c, s = _sincos(fma(kn[i], xi_n, fma(ke[i], xi_e, fma(kd[i], xi_d, phase[i]))))
         cosines[i] = c
-        rates[i] = s * (kn[i] * w_n + ke[i] * w_e + kd[i] * w_d)
+        rates[i] = s * fma(kn[i], w_n, fma(ke[i], w_e, kd[i] * w_d))
     gn, ge, gd, rn, re, rd = dot_3x2(modes[4], modes[5], modes[6], cosines, rates)
     return gn, ge, gd, -rn, -re, -rd
