@@ -29,9 +29,9 @@ an isotropic unit field ``sum_n a_n cos(q_n . xi + phi_n)``:
   axis the wavenumbers are unchanged (the longitudinal spectrum and integral length are
   von Karman's), across it the eddies are shorter in the ratio of the intensities.
 
-Evaluation (:func:`mode_sum_t`) costs about 3 ns per mode: the sine and cosine come from a
-polynomial on the half angle (absolute error under 1e-13) that the compiler vectorises, where
-the library's scalar calls take about 12 ns per mode.
+Evaluation (:func:`mode_sum_t`) costs about 2.5 ns per mode: the sine and cosine come from
+polynomials of the half angle (absolute error under 1e-14 over [-pi, pi]) that the compiler
+vectorises, where the library's scalar calls take about 12 ns per mode.
 """
 
 from __future__ import annotations
