@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from kite_env._numba.simd import LANES, dot, fma, weighted_rows
+from kite_env._numba.simd import LANES, dot, dot_3x2, fma, weighted_rows
 
 
 @njit
@@ -18,6 +18,11 @@ def _fma(a, b, c):
 @njit
 def _dot(a, b):
     return dot(a, b)
+
+
+@njit
+def _dot_3x2(a0, a1, a2, b0, b1):
+    return dot_3x2(a0, a1, a2, b0, b1)
 
 
 @njit
@@ -37,6 +42,14 @@ def test_dot_is_the_sum_of_products_with_its_tail(n, rng):
     exact = float(sum(Fraction(x) * Fraction(y) for x, y in zip(a, b[:n], strict=True)))
     scale = float(np.abs(a) @ np.abs(b[:n]))
     assert abs(_dot(a, b) - exact) <= 4 * n * np.finfo(float).eps * scale
+
+
+@pytest.mark.parametrize("n", [3, 64, 66])
+def test_dot_3x2_is_dot_of_each_pair_bit_for_bit(n, rng):
+    a = [rng.normal(size=n) for _ in range(3)]
+    b = [rng.normal(size=n + 1) for _ in range(2)]
+    want = [_dot(a[i], b[j]) for j in range(2) for i in range(3)]
+    assert _dot_3x2(*a, *b) == tuple(want)
 
 
 def test_weighted_rows_is_the_two_level_sum_lane_by_lane(rng):
