@@ -11,19 +11,15 @@ Every kernel of the package is compiled with one of these flag sets: ``@njit(**J
 # where vectorising needs a sum reordered, .simd says so explicitly
 JIT = {"cache": True, "nogil": True}
 # a kernel of the right-hand side's path that allocates nothing and only borrows the arrays it is
-# handed (or views of them): compiled without reference counting, whose atomic increments and
-# decrements of every array argument, at each call and return, cost some 0.15 us of a steady 0.74 us
-# right-hand side of deep_green (scripts/rhs_cost.py); its caller keeps the arrays alive
+# handed (or views of them): compiled without numba's reference counting, whose atomic increments
+# and decrements of every array argument at each call and return cost some 0.15 us of a steady
+# 0.74 us right-hand side of deep_green, and 40 of a steady flow evaluation's 65 ns
+# (scripts/rhs_cost.py); its caller keeps the arrays alive. numba refuses to compile an allocation
+# under this flag set, so it cannot hide a leak
 JIT_BORROW = {**JIT, "_nrt": False}
 # a small kernel numba inlines into its caller at its IR level (the force blocks of the right-hand
 # side: left to LLVM they stay calls that pass their tuples through memory, 7 % slower per
 # right-hand side, scripts/rhs_cost.py)
 JIT_INLINE = {**JIT, "inline": "always"}
-# a kernel that allocates nothing and only reads and writes the arrays handed to it, compiled
-# without numba's reference counting: with it, each call of the kernel takes and releases a
-# reference to every array it passes on (a call and an atomic add each; a steady flow's
-# evaluation 71 ns with them, 27 ns without, scripts/rhs_cost.py's machine). numba refuses to
-# compile an allocation under this flag set, so it cannot hide a leak
-JIT_NO_REFCOUNT = {**JIT, "_nrt": False}
 # a kernel whose ``prange`` loop runs over numba's threads
 JIT_PARALLEL = {**JIT, "parallel": True}

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from kite_env._config import check_number
-from kite_env._numba import JIT_INLINE, JIT_NO_REFCOUNT
+from kite_env._numba import JIT_BORROW, JIT_INLINE
 from kite_env._numba.layout import Layout
 from kite_env.flow.site import SiteTable
 from kite_env.flow.turbulence import SCRATCH_SIZE, draw_modes, empty_modes, min_length_m, mode_sum_t
@@ -107,7 +107,7 @@ FLOW_ROW.check_bound(globals(), "F_")
 MIN_HEIGHT_M = 0.5
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _segment(site_t, k, t):
     """Index ``i`` of the record segment ``[site_t[k, i], site_t[k, i + 1])`` holding ``t``, clamped
     to the first and last segments (bisection: records are days long)."""
@@ -121,7 +121,7 @@ def _segment(site_t, k, t):
     return lo
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _site_mean(site_v, site_t, site_h, k, t, h):
     """Bilinear north/east velocity of site table ``k`` at record time ``t`` and its t and h
     derivatives."""
@@ -217,7 +217,7 @@ def mean_flow_t(t, z, row, site_v, site_t, site_h):
     return vn, ve, vn_t, ve_t, vn_h, ve_h, speed, speed_t, speed_h, ec, es, ec_t, es_t, ec_h, es_h, h, shear, dshear
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _site_displacement(site_v, site_t, k, j, t):
     """Displacement (north, east) of the water at record height columns ``j`` and ``j + 1`` of site
     table ``k`` from its first time to record time ``t`` (one segment lookup for both): the running
@@ -238,14 +238,14 @@ def _site_displacement(site_v, site_t, k, j, t):
             _segment_integral(site_v, k, i, i1, j + 1, 1, tau, g))
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _segment_integral(site_v, k, i, i1, col, axis, tau, g):
     """Running integral at record time ``i`` plus ``tau v_i + g (v_i1 - v_i)``, of one component."""
     v0 = site_v[k, i, col, axis]
     return site_v[k, i, col, 2 + axis] + tau * v0 + g * (site_v[k, i1, col, axis] - v0)
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     """Displacement (north, east) of the water at height ``h`` from record time ``t0`` to ``t0 + t``
     in site table ``k`` (the exact integral of its bilinear velocity)."""
@@ -259,7 +259,7 @@ def _site_advection(site_v, site_t, site_h, k, t0, t, h):
     return ((1.0 - fh) * (a0n - b0n) + fh * (a1n - b1n), (1.0 - fh) * (a0e - b0e) + fh * (a1e - b1e))
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def _abs_tide_integral(theta, row):
     """``int |m + A sin(th)| dth`` from the up-crossing ``F_TIDE_UP_CROSSING`` to ``theta`` (a tide whose
     speed changes sign): whole periods, then the positive part and the negative part."""
@@ -326,7 +326,7 @@ def _convection(t, vn, ve, speed, speed_t, shear, row, site_v, site_t, site_h):
     return vn * ratio, ve * ratio, speed * ratio, speed_t * ratio
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def flow_eval_t(t, pn, pe, pd, vel_n, vel_e, vel_d, row, modes, site_v, site_t, site_h, scratch):
     """Flow velocity (NED) at time ``t`` and NED position ``p``, and its rate of change along a
     path through ``p`` at velocity ``p_dot = vel`` (NED): ``dv/dt + (p_dot . grad) v``;

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from kite_env._numba import JIT_INLINE, JIT_NO_REFCOUNT
+from kite_env._numba import JIT_BORROW, JIT_INLINE
 from kite_env._numba.simd import dot_3x2, fma
 
 N_MODES = 64                       # 16 groups of four (each group's covariance is isotropic)
@@ -194,7 +194,7 @@ def _sincos(theta):
     return fma(c, c, -(s * s)), (s + s) * c
 
 
-@njit(**JIT_NO_REFCOUNT)
+@njit(**JIT_BORROW)
 def mode_sum_t(modes, xi_n, xi_e, xi_d, w_n, w_e, w_d, scratch):
     """The unit field at ``xi`` (NED, m) and its rate when ``xi`` moves at ``w`` (m/s);
     ``scratch`` holds at least :data:`~kite_env.flow.turbulence.SCRATCH_SIZE` floats.
