@@ -175,6 +175,7 @@ class KiteBatch:
         self._check_episode()
         self._check_reward()
         # no seabed contact: an episode ends at the seabed limit, above it
+        self.radius_m = self.design.sphere_radius_m        # a property that computes: read once per design
         self.plant = KitePlant(self.design, TidalFlow(speed=0.0),
                                forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
         self.prm = self.plant.prm
@@ -237,7 +238,7 @@ class KiteBatch:
         self._glide = glide_figures(self.design) if self.task == "power" else None
         check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
-        check_path(cfg["path"])
+        self.path_shape = check_path(cfg["path"])
 
     def episode_parameters(self) -> np.ndarray:
         """The episode parameters for the step kernel (layout ``E_*``), with the stall and
@@ -315,13 +316,11 @@ class KiteBatch:
         if self._site is not None:
             self.site_time_range(self._site)              # checked against the record now
 
-    @property
-    def radius_m(self) -> float:
-        return self.design.sphere_radius_m
-
     def reference_path(self, water_depth_m: float) -> FigureEight:
-        """The reference figure eight of a kite in water of this depth."""
-        return reference_path(self.design, water_depth_m, self.config["limits"], self.config["path"])
+        """The reference figure eight of a kite in water of this depth (:func:`reference_path` with
+        the limits and the path's shape checked at configuration)."""
+        return FigureEight.fitted(self.radius_m, water_depth_m, self.surface_limit, self.seabed_limit, self.margin,
+                                  *self.path_shape)
 
     # --- sites ----------------------------------------------------------------------------------
     def resolve_site(self, spec, field: str):
@@ -400,8 +399,9 @@ class KiteBatch:
         # the frozen turbulence is cut at the kite's span (smaller eddies average out over the wing)
         # and carried by the mean flow at the reference eight's centre, where the kite flies
         water = float(fixed.get("water_depth_m", drawn["water_depth_m"]))
+        path = self.reference_path(water)
         kite_scale = {"turbulence_cutoff_m": self.design.reference_span_m,
-                      "turbulence_height_m": self.centre_height_m(self.reference_path(water))}
+                      "turbulence_height_m": self.centre_height_m(path)}
         flow = TidalFlow.from_config({**drawn, **kite_scale, **fixed})
         water = flow.water_depth_m
         depth = _one_of(options, "start_depth_m", "depth", "reset options")
@@ -411,7 +411,7 @@ class KiteBatch:
             depth = depth_draw
         else:
             depth = water - height_fraction * self.radius_m
-        return {"flow": flow, "depth": depth, "site": site}
+        return {"flow": flow, "depth": depth, "site": site, "path": path}
 
     def centre_height_m(self, path: FigureEight) -> float:
         """Height above the seabed of the centre of a reference figure eight, ``R sin(phi_c)``."""
@@ -456,7 +456,7 @@ class KiteBatch:
         self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
-        path = self.reference_path(flow.water_depth_m)
+        path = sc["path"]                   # the eight of the flow's water depth
         ks[:] = 0.0
         ks[KS_PLANT_STATE] = x0
         self.ends[i] = END_NONE

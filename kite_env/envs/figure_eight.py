@@ -97,6 +97,7 @@ def _points(n, lam0, phi0, a, b):
 
 
 @functools.lru_cache(maxsize=256)
+@functools.lru_cache(maxsize=64)        # a pure function of the shape: every reset fits the config's one
 def _half_extents(width_deg: float, height_deg: float) -> tuple[float, float]:
     p = FigureEight(0.0, 25.0, width_deg, height_deg).points(2000)
     return 0.5 * float(np.ptp(p[:, 0])), 0.5 * float(np.ptp(p[:, 1]))

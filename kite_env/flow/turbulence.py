@@ -59,9 +59,10 @@ _NORMAL_1 = np.array([[1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 
 _NORMAL_2 = np.cross(_TETRAHEDRON, _NORMAL_1)
 
 
+@njit(**JIT)
 def energy_spectrum_shape(y):
-    """von Karman's ``E(k)`` up to a constant, ``y = k / k_e``."""
-    return y**4 / (1.0 + y * y) ** (17.0 / 6.0)
+    """von Karman's ``E(k)`` up to a constant, ``y = k / k_e`` (a number or an array)."""
+    return np.power(y, 4.0) / np.power(1.0 + y * y, 17.0 / 6.0)
 
 
 def band_top(length_m: float, cutoff_m: float) -> float:
@@ -76,15 +77,35 @@ def min_length_m(cutoff_m: float) -> float:
     return Y_HI_MIN * KE_TIMES_L * cutoff_m / (2.0 * math.pi)
 
 
+@njit(**JIT)
 def _band_table(y_hi: float, points: int = 4097):
-    """``y`` over the kept band and the band's cumulative energy there (0 to 1), by trapezoids in
-    ``ln y``; and the band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``)."""
-    y = np.geomspace(Y_LO, y_hi, points)
-    e_log = energy_spectrum_shape(y) * y               # E dk = E y d(ln y)
-    dln = np.diff(np.log(y))
-    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (e_log[1:] + e_log[:-1]) * dln)])
-    over_k = np.sum(0.5 * (e_log[1:] / y[1:] + e_log[:-1] / y[:-1]) * dln)
-    return y, cdf / cdf[-1], over_k / cdf[-1], cdf[-1]
+    """``y`` over the kept band (``points`` geometric steps from ``Y_LO``, as ``np.geomspace``
+    spaces them) and the band's cumulative energy there (0 to 1), by trapezoids in ``ln y``; and the
+    band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``) and ``int E`` itself. Compiled:
+    a reset draws a field's modes from it, and its 4 x 4097 powers and logarithms were most of a
+    reset's time in numpy."""
+    lo, hi = math.log10(Y_LO), math.log10(y_hi)
+    step = (hi - lo) / (points - 1)
+    y = np.empty(points)
+    for i in range(1, points - 1):
+        y[i] = math.pow(10.0, i * step + lo)
+    y[0] = Y_LO
+    y[points - 1] = y_hi
+    cdf = np.empty(points)
+    cdf[0] = 0.0
+    e_log_prev = energy_spectrum_shape(y[0]) * y[0]           # E dk = E y d(ln y)
+    ln_prev = math.log(y[0])
+    over_k = 0.0
+    for i in range(1, points):
+        e_log = energy_spectrum_shape(y[i]) * y[i]
+        ln = math.log(y[i])
+        cdf[i] = cdf[i - 1] + 0.5 * (e_log + e_log_prev) * (ln - ln_prev)
+        over_k += 0.5 * (e_log / y[i] + e_log_prev / y[i - 1]) * (ln - ln_prev)
+        e_log_prev, ln_prev = e_log, ln
+    total = cdf[points - 1]
+    for i in range(points):
+        cdf[i] = cdf[i] / total
+    return y, cdf, over_k / total, total
 
 
 _FULL_VARIANCE = 0.5 * math.gamma(2.5) * math.gamma(1.0 / 3.0) / math.gamma(17.0 / 6.0)   # int_0^inf E dy
@@ -102,58 +123,86 @@ def kept_band(length_m: float, cutoff_m: float) -> dict:
             "integral_length_m": 0.75 * math.pi * over_k / k_e}
 
 
+@njit(**JIT)
 def anisotropy_matrix(axis_rad: float, power: float = 1.0) -> np.ndarray:
     """``A^power``, ``A`` the standard deviations ``ANISOTROPY`` along the horizontal axis at
-    ``axis_rad`` (from north towards east), across it and down, as a symmetric NED matrix."""
+    ``axis_rad`` (from north towards east), across it and down, as a symmetric NED matrix: the sum
+    of ``r^power e e^T`` over the three axes."""
     c, s = math.cos(axis_rad), math.sin(axis_rad)
-    lon, lat = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
-    down = np.array([0.0, 0.0, 1.0])
-    return sum(r**power * np.outer(e, e) for r, e in zip(ANISOTROPY, (lon, lat, down), strict=True))
-
-
-def _rotations(quaternions: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(m, 3, 3)`` of ``(m, 4)`` quaternions (normalised here: from normal
-    draws they are uniform rotations)."""
-    w, x, y, z = (quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)).T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)], axis=1)
-
-
-def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """``matrix @ vectors`` for a (3, 3) matrix and (3, n) vectors, summed elementwise (no BLAS,
-    whose last bits differ by CPU)."""
-    return np.sum(matrix[:, :, None] * vectors[None, :, :], axis=1)
+    axes = ((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0))      # longitudinal, lateral, down
+    out = np.zeros((3, 3))
+    for k in range(3):
+        r = math.pow(ANISOTROPY[k], power)
+        e = axes[k]
+        for i in range(3):
+            for j in range(3):
+                out[i, j] += r * (e[i] * e[j])
+    return out
 
 
 def draw_modes(rng: np.random.Generator, length_m: float, cutoff_m: float, axis_rad: float,
                n_modes: int = N_MODES) -> np.ndarray:
     """``(MODE_ROWS, n_modes)`` modes of a field of unit longitudinal standard deviation with
     integral length ``length_m`` (von Karman's), shortest wavelength ``cutoff_m`` and the
-    anisotropy's axis at ``axis_rad``; every draw from ``rng``."""
+    anisotropy's axis at ``axis_rad``; every draw from ``rng``: one rotation per group (four
+    normals), then a band quantile, an angle on the circle and a phase per mode."""
     if n_modes % GROUP:
         raise ValueError(f"turbulence n_modes: {n_modes} must be a multiple of {GROUP}")
     if length_m < min_length_m(cutoff_m):
         raise ValueError(f"turbulence length_m: {length_m} m is too short for the cutoff {cutoff_m} m "
                          f"(at least {min_length_m(cutoff_m):.4g} m)")
-    y_table, cdf_table, _, _ = _band_table(band_top(length_m, cutoff_m))
-    groups = n_modes // GROUP
-    rotation = np.repeat(_rotations(rng.normal(size=(groups, 4))), GROUP, axis=0)      # (n, 3, 3)
+    quaternions = rng.normal(size=(n_modes // GROUP, 4))
     u = rng.random((3, n_modes))                      # band quantile, angle on the circle, phase
-    q = np.interp((np.arange(n_modes) + u[0]) / n_modes, cdf_table, y_table) * (KE_TIMES_L / length_m)
-    vertex = np.arange(n_modes) % GROUP
-
-    def turned(vectors):
-        return np.sum(rotation * vectors[vertex][:, None, :], axis=2).T                 # (3, n)
-
     psi = 2.0 * math.pi * u[1]
-    q_ned = q * (np.cos(psi) * turned(_NORMAL_1) + np.sin(psi) * turned(_NORMAL_2))
-    a_ned = math.sqrt(6.0 / n_modes) * turned(_TETRAHEDRON)      # 1/2 sum a a^T = I
-    modes = np.empty((MODE_ROWS, n_modes))
-    modes[0:3] = _apply(anisotropy_matrix(axis_rad, -1.0), q_ned)      # k = A^-1 q
-    modes[3] = 2.0 * math.pi * u[2]
-    modes[4:7] = _apply(anisotropy_matrix(axis_rad), a_ned)           # b = A a
+    # numpy's sine and cosine, not the compiled library's: the same bits as before they were compiled
+    return _modes_from_draws(quaternions, u, np.cos(psi), np.sin(psi), band_top(length_m, cutoff_m),
+                             KE_TIMES_L / length_m, anisotropy_matrix(axis_rad, -1.0), anisotropy_matrix(axis_rad))
+
+
+@njit(**JIT_INLINE)
+def _turned(rotation_row, vector):
+    """One component of a rotated vector, summed left to right."""
+    return (rotation_row[0] * vector[0] + rotation_row[1] * vector[1]) + rotation_row[2] * vector[2]
+
+
+@njit(**JIT)
+def _modes_from_draws(quaternions, u, cos_psi, sin_psi, y_hi, k_e, a_inverse, a):
+    """The modes of :func:`draw_modes` from its draws: ``q_n`` from the band's quantiles along the
+    circle normal to ``a_n``, both turned by their group's rotation, then ``k = A^-1 q``,
+    ``b = A a``; ``y_hi`` the band's top over ``k_e`` (rad/m). Sums run left to right, as numpy's
+    over three or four terms do."""
+    n = u.shape[1]
+    y_table, cdf_table, _, _ = _band_table(y_hi)
+    quantiles = np.empty(n)
+    for m in range(n):
+        quantiles[m] = (m + u[0, m]) / n
+    q = np.interp(quantiles, cdf_table, y_table) * k_e
+    amplitude = math.sqrt(6.0 / n)                    # 1/2 sum a a^T = I
+    modes = np.empty((MODE_ROWS, n))
+    rotation = np.empty((3, 3))
+    q_ned = np.empty(3)
+    a_ned = np.empty(3)
+    for g in range(n // GROUP):
+        w, x, y, z = quaternions[g]
+        norm = math.sqrt(((w * w + x * x) + y * y) + z * z)     # normalised: a uniform rotation
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        rotation[0, 0], rotation[0, 1] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z)
+        rotation[0, 2], rotation[1, 0] = 2 * (x * z + w * y), 2 * (x * y + w * z)
+        rotation[1, 1], rotation[1, 2] = 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+        rotation[2, 0], rotation[2, 1] = 2 * (x * z - w * y), 2 * (y * z + w * x)
+        rotation[2, 2] = 1 - 2 * (x * x + y * y)
+        for v in range(GROUP):
+            m = GROUP * g + v
+            for r in range(3):
+                n1 = _turned(rotation[r], _NORMAL_1[v])
+                n2 = _turned(rotation[r], _NORMAL_2[v])
+                d = _turned(rotation[r], _TETRAHEDRON[v])
+                q_ned[r] = q[m] * (cos_psi[m] * n1 + sin_psi[m] * n2)
+                a_ned[r] = amplitude * d
+            for r in range(3):
+                modes[r, m] = (a_inverse[r, 0] * q_ned[0] + a_inverse[r, 1] * q_ned[1]) + a_inverse[r, 2] * q_ned[2]
+                modes[4 + r, m] = (a[r, 0] * a_ned[0] + a[r, 1] * a_ned[1]) + a[r, 2] * a_ned[2]
+            modes[3, m] = 2.0 * math.pi * u[2, m]
     return modes
 
 
