@@ -1,6 +1,7 @@
 """Env steps per second of TidalKite-v1, its vector envs and the compiled core, against Pendulum-v1.
 
     python scripts/speed.py [--repeats 10] [--out out/speed.json] [--no-busy] [--no-memory]
+                            [--baseline-tree PATH] [--quick]
 
 One step is one control period (0.1 s of simulated time). Every figure comes from the same loop:
 a fixed action array (no sampling), the env's own autoreset (single envs: ``reset()`` when an
@@ -18,6 +19,14 @@ starts one competing process (a Python busy loop) and times the vector env at N 
 again, default and all threads, with it running. Memory, in a fresh process: the vector env's
 resident memory per 1,000 kites and its growth over 10^6 kite-steps. Also the JIT compile time,
 cold (empty numba cache) and cached, in fresh processes. Prints a markdown table and writes JSON.
+
+``--baseline-tree PATH`` times an older checkout's native vector env (N = 1, 16, 1024, one
+thread; PATH is its repository root) in a worker process that imports that tree, inside the same
+interleaved rounds, quiet and busy: before and after in one run, each as its ratio to this run's
+Pendulum-v1, and after over before. ``--clock process`` times by process CPU time instead of
+wall time: on a machine other jobs load, the ratios without their waits (the busy half then means
+nothing). ``--quick`` times only Pendulum-v1, the single envs and the vector env at N = 1, 16,
+1024 (no threads, no RK4 alone, no memory or compile times).
 """
 
 from __future__ import annotations
@@ -47,6 +56,8 @@ ACTION = 0.25          # a fixed rudder command: the kite circles, drifts and no
 RUN_S = 0.25           # each timed run lasts about this long
 ALL_THREADS = numba.config.NUMBA_NUM_THREADS
 REFERENCE = "Pendulum-v1, gymnasium.make (reference)"
+CLOCKS = {"wall": time.perf_counter, "process": time.process_time}
+CLOCK = [time.perf_counter]   # --clock process: this process's CPU time (a loaded machine's waits left out)
 
 
 class Timed:
@@ -58,10 +69,10 @@ class Timed:
         self.kernel_clock = kernel_clock      # seconds spent in the compiled kernel, if measured
         self.kernel_share = {"quiet": float("nan"), "busy": float("nan")}
         numba.set_num_threads(threads)
-        t0 = time.perf_counter()
+        t0 = CLOCK[0]()
         for _ in range(20):
             step()
-        per = (time.perf_counter() - t0) / 20
+        per = (CLOCK[0]() - t0) / 20
         self.calls = max(min_calls, int(RUN_S / max(per, 1e-9)))
         self.best = {"quiet": float("inf"), "busy": float("inf")}
 
@@ -69,10 +80,10 @@ class Timed:
         numba.set_num_threads(self.threads)
         if self.kernel_clock is not None:
             self.kernel_clock[0] = 0.0
-        t0 = time.perf_counter()
+        t0 = CLOCK[0]()
         for _ in range(self.calls):
             self.step()
-        elapsed = time.perf_counter() - t0
+        elapsed = CLOCK[0]() - t0
         if elapsed < self.best[phase]:
             self.best[phase] = elapsed
             if self.kernel_clock is not None:
@@ -104,9 +115,9 @@ def vector_env(n, threads=1):
     clock = [0.0]
 
     def clocked_step(actions, parallel):
-        t0 = time.perf_counter()
+        t0 = CLOCK[0]()
         kernel_step(actions, parallel)
-        clock[0] += time.perf_counter() - t0
+        clock[0] += CLOCK[0]() - t0
 
     batch.step = clocked_step
     action = np.full((n, 1), ACTION, np.float32)
@@ -140,6 +151,82 @@ def plant_rk4(n, threads):
         plant_step_batch(t0, x, delta, b.dt, b.prm, b.surface, b.rows, b.modes, b.site_arrays, work, aux)
 
     return Timed(f"plant RK4 alone, N = {n}{thread_label(threads)}", step, n, threads)
+
+
+BASELINE_WORKER = """
+import json, sys, time
+import numpy as np, gymnasium as gym, kite_env
+configs = {}
+clock_now = {"wall": time.perf_counter, "process": time.process_time}[sys.argv[1]]
+for line in sys.stdin:
+    cmd, n, *rest = line.split()
+    n = int(n)
+    if cmd == "build":
+        env = gym.make_vec(kite_env.ENV_ID, num_envs=n)
+        env.reset(seed=0)
+        batch = env.unwrapped.batch
+        clock, kernel_step = [0.0], batch.step
+        def clocked_step(actions, parallel, kernel_step=kernel_step, clock=clock):
+            t0 = clock_now()
+            kernel_step(actions, parallel)
+            clock[0] += clock_now() - t0
+        batch.step = clocked_step
+        action = np.full((n, 1), float(rest[0]), np.float32)
+        t0 = clock_now()
+        for _ in range(20):
+            env.step(action)
+        calls = max(10, int(float(rest[1]) / max((clock_now() - t0) / 20, 1e-9)))
+        configs[n] = (env, action, clock, calls)
+        print(json.dumps({"calls": calls}), flush=True)
+    else:
+        env, action, clock, calls = configs[n]
+        clock[0] = 0.0
+        t0 = clock_now()
+        for _ in range(calls):
+            env.step(action)
+        elapsed = clock_now() - t0
+        print(json.dumps({"elapsed": elapsed, "kernel": clock[0]}), flush=True)
+"""
+
+
+class Baseline:
+    """A worker process that imports the kite_env of another checkout (its root ``tree``) and times
+    its vector env on request, so that its rounds interleave with this process's."""
+
+    def __init__(self, tree: Path, clock: str):
+        env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_NUM_THREADS": str(ALL_THREADS)}
+        self.proc = subprocess.Popen([sys.executable, "-c", BASELINE_WORKER, clock], cwd=tree, env=env, text=True,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+
+    def ask(self, line: str) -> dict:
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+        reply = self.proc.stdout.readline()
+        if not reply:
+            raise RuntimeError(f"baseline worker ended (exit code {self.proc.poll()}) on {line!r}")
+        return json.loads(reply)
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+class BaselineTimed(Timed):
+    """The baseline tree's vector env at N = ``n`` (one thread), timed in its worker."""
+
+    def __init__(self, baseline: Baseline, n: int):
+        self.baseline, self.n, self.per_call, self.threads = baseline, n, n, 1
+        self.name = f"native vector env, N = {n} (baseline)"
+        self.kernel_clock = [0.0]
+        self.kernel_share = {"quiet": float("nan"), "busy": float("nan")}
+        self.calls = baseline.ask(f"build {n} {ACTION} {RUN_S}")["calls"]
+        self.best = {"quiet": float("inf"), "busy": float("inf")}
+
+    def run(self, phase: str = "quiet") -> None:
+        out = self.baseline.ask(f"run {self.n}")
+        if out["elapsed"] < self.best[phase]:
+            self.best[phase] = out["elapsed"]
+            self.kernel_share[phase] = out["kernel"] / out["elapsed"]
 
 
 class BusyLoop:
@@ -211,7 +298,13 @@ def main(argv=None) -> int:
     ap.add_argument("--no-compile-times", action="store_true")
     ap.add_argument("--no-busy", action="store_true", help="skip the rounds with a competing process")
     ap.add_argument("--no-memory", action="store_true")
+    ap.add_argument("--baseline-tree", type=Path, help="an older checkout's root: its vector env timed alongside")
+    ap.add_argument("--quick", action="store_true", help="Pendulum, the single envs and N = 1, 16, 1024 only")
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                    help="wall time (the default), or this process's CPU time on a loaded machine (quiet only)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.no_memory = args.no_compile_times = True
     load_before = load_average()
     a1 = np.array([ACTION], dtype=np.float32)
     busy_sizes = (16, 1024)
@@ -221,13 +314,19 @@ def main(argv=None) -> int:
         lambda: [single_env(f"{ENV_ID}, unwrapped", kite_env.TidalKiteEnv(), a1)],
         lambda: [single_env(f"{ENV_ID}, gymnasium.make", gym.make(ENV_ID), a1)],
     ]
-    for n in (1, 16, 1024, 4096):
+    CLOCK[0] = CLOCKS[args.clock]
+    baseline = Baseline(args.baseline_tree.resolve(), args.clock) if args.baseline_tree else None
+    for n in (1, 16, 1024) if args.quick else (1, 16, 1024, 4096):
         build.append(lambda n=n: [vector_env(n)])
-        if n in busy_sizes:
+        if baseline is not None and n in (1, 16, 1024):
+            build.append(lambda n=n: [BaselineTimed(baseline, n)])
+        if n in busy_sizes and not args.quick:
             build.append(lambda n=n: [vector_env(n, k) for k in more])
-    build.append(lambda: [plant_rk4(1024, k) for k in (1, *more)])
+    if not args.quick:
+        build.append(lambda: [plant_rk4(1024, k) for k in (1, *more)])
     configs = [c for b in tqdm(build, desc="building", unit="config") for c in b()]
-    busy_names = {f"native vector env, N = {n}{thread_label(k)}" for n in busy_sizes for k in (1, *more)}
+    busy_names = {f"native vector env, N = {n}{suffix}" for n in busy_sizes
+                  for suffix in [thread_label(k) for k in (1, *more)] + [" (baseline)"]}
     busy = [c for c in configs if c.name in busy_names]
     for _ in tqdm(range(args.repeats), desc="timing rounds", unit="round"):
         for c in configs:
@@ -237,6 +336,8 @@ def main(argv=None) -> int:
                 for c in busy:
                     c.run("busy")
     numba.set_num_threads(ALL_THREADS)
+    if baseline is not None:
+        baseline.close()
     load_after = load_average()
     results = {c.name: c.rate() for c in configs}
     pend = results[REFERENCE]
@@ -257,6 +358,19 @@ def main(argv=None) -> int:
         for c in busy:
             kept[c.name] = c.rate("busy") / results[c.name]
             lines.append(f"| {c.name} | {results[c.name]:,.0f} | {c.rate('busy'):,.0f} | {100 * kept[c.name]:.0f} % |")
+    before_after = {}
+    if baseline is not None:
+        lines += ["", f"Before ({args.baseline_tree}) and after (this tree), one thread, in the same rounds:", "",
+                  "| vector env | before: steps/s, ratio, in kernel | after: steps/s, ratio, in kernel | "
+                  "after / before |", "|---|---|---|---|"]
+        for n in (1, 16, 1024):
+            old, new = (next(c for c in configs if c.name == f"native vector env, N = {n}{suffix}")
+                        for suffix in (" (baseline)", ""))
+            before_after[n] = results[new.name] / results[old.name]
+            lines.append(f"| N = {n} | {results[old.name]:,.0f}, {results[old.name] / pend:.2f}, "
+                         f"{100 * old.kernel_share['quiet']:.0f} % | {results[new.name]:,.0f}, "
+                         f"{results[new.name] / pend:.2f}, {100 * new.kernel_share['quiet']:.0f} % | "
+                         f"{before_after[n]:.2f} |")
     mem = None if args.no_memory else memory()
     if mem:
         lines += ["", f"Resident memory of the vector env: {mem['per_1000_kites_mb']:.1f} MB per 1,000 kites "
@@ -267,14 +381,16 @@ def main(argv=None) -> int:
                      f"cached {compile_info['cached_s']:.1f} s")
     machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                f"Python {platform.python_version()}, numba {numba.__version__}")
-    lines.append(f"Machine: {machine}; NUMBA_NUM_THREADS {ALL_THREADS}; load average (1, 5, 15 min) before "
-                 f"{load_before}, after {load_after}")
+    lines.append(f"Machine: {machine}; NUMBA_NUM_THREADS {ALL_THREADS}; clock {args.clock}; load average "
+                 f"(1, 5, 15 min) before {load_before}, after {load_after}")
     print("\n".join(lines))
     ratios = {k: v / pend for k, v in results.items()}
     write_measurement(args.out, {"steps_per_s": results, "ratio_to_pendulum": ratios, "vector_share_in_kernel": share,
                                  "busy_steps_per_s": {c.name: c.rate("busy") for c in busy} if kept else None,
-                                 "busy_kept": kept or None, "memory": mem, "compile": compile_info,
-                                 "machine": machine, "numba_num_threads": ALL_THREADS,
+                                 "busy_kept": kept or None, "after_over_before": before_after or None,
+                                 "baseline_tree": str(args.baseline_tree) if baseline else None,
+                                 "memory": mem, "compile": compile_info,
+                                 "machine": machine, "numba_num_threads": ALL_THREADS, "clock": args.clock,
                                  "load_before": load_before, "load_after": load_after}, argv)
     return 0
 

@@ -68,6 +68,7 @@ from kite_env.envs.layout import (
     I_REWARDS_END,
     I_REWARDS_START,
     I_SIZE,
+    INFO,
     INFO_KEYS,
     KITE_STATE,
     KS_NOISE_SEED,
@@ -492,16 +493,16 @@ class KiteBatch:
     # --- stepping -------------------------------------------------------------------------------
     def step(self, actions: np.ndarray, parallel: bool) -> None:
         """Advance every kite one control period with its rudder command, ``actions (n,)`` float64 in
-        [-1, 1] (the kernels clip); a ``ValueError`` names a wrong shape or a non-finite command."""
-        if not (isinstance(actions, np.ndarray) and actions.dtype == np.float64 and actions.shape == (self.n,)):
+        [-1, 1] (the kernels clip); a ``ValueError`` names a wrong shape or a non-finite command
+        (the kernel checks them all before any kite moves)."""
+        if not (type(actions) is np.ndarray and actions.dtype == np.float64 and actions.shape == (self.n,)):
             raise ValueError(f"actions: expected a float64 array of shape ({self.n},), got "
                              f"{getattr(actions, 'dtype', type(actions).__name__)} {np.shape(actions)}")
-        if not np.isfinite(actions).all():
+        kernel = env_step_parallel if parallel else env_step_serial
+        if kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
+                  self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs) >= 0:
             raise ValueError(f"actions: must be finite, got non-finite commands for kites "
                              f"{np.flatnonzero(~np.isfinite(actions)).tolist()}")
-        kernel = env_step_parallel if parallel else env_step_serial
-        kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
-               self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""
@@ -524,12 +525,10 @@ class KiteBatch:
         """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
         copy of the rows the kernel wrote (no array is shared with the batch)."""
         columns = self.info_buf.T.copy()               # a key's values contiguous
-        out = dict(zip(INFO_KEYS, columns, strict=False))
+        out = dict(zip(_ROW_KEYS, columns, strict=True))          # the rows in the layout's order
         out["hydro_envelope_exceeded"] = columns[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
-        out.update(zip(REWARD_KEYS, columns[I_REWARDS_START:I_REWARDS_END], strict=True))
-        out["power_reference_w"] = columns[I_POWER_REFERENCE_W]
         out["termination_reason"] = _END_REASONS[self.ends]
-        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).astype(np.intp)]
+        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).view(np.uint8)]
         out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
         return out
 
@@ -537,6 +536,7 @@ class KiteBatch:
         return copy.deepcopy(self.config)
 
 
+_ROW_KEYS = INFO.names                # the info's keys of the kernel's rows, in their order (one float each)
 _END_REASONS = np.array(END_REASONS, dtype=object)
 _TRUNCATION_REASONS = np.array(["", TRUNCATION_REASON], dtype=object)
 _INFO_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_KEYS, "hydro_envelope_exceeded", *REWARD_KEYS,

@@ -398,20 +398,39 @@ def _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux
 
 
 @njit(**JIT)
+def first_non_finite(actions):
+    """The index of the first non-finite command, or -1: checked before any kite moves."""
+    for i in range(actions.shape[0]):
+        if not math.isfinite(actions[i]):
+            return i
+    return -1
+
+
+@njit(**JIT)
 def env_step_serial(actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                     info, rewards, ends, truncs):
+    """Every kite of a batch one control period on this thread; returns -1, or (nothing stepped)
+    the index of the first non-finite command."""
+    bad = first_non_finite(actions)
+    if bad >= 0:
+        return bad
     for i in range(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
+    return -1
 
 
 @njit(**JIT_PARALLEL)
 def env_step_parallel(actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                       info, rewards, ends, truncs):
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
+    bad = first_non_finite(actions)
+    if bad >= 0:
+        return bad
     for i in prange(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
+    return -1
 
 
 @njit(**JIT)

@@ -60,6 +60,7 @@ class TidalKiteVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._fast_shapes = ((self.num_envs, 1), (self.num_envs,))
         self._ready = False
 
     def __getstate__(self):
@@ -103,20 +104,28 @@ class TidalKiteVectorEnv(VectorEnv):
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
         b = self.batch
-        a = check_action(actions, self.num_envs)
         if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+            check_action(actions, self.num_envs)           # a bad action is named first
             raise gym.error.ResetNeeded(f"autoreset_mode DISABLED: kites {np.flatnonzero(self._needs_reset).tolist()} "
                                         "ended; reset them with reset(options={'reset_mask': mask}) first")
-        to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        if self.num_threads == 1 or self.num_envs < self.PARALLEL_FROM:
-            b.step(a, parallel=False)
+        if type(actions) is np.ndarray and actions.dtype in _FAST_DTYPES and actions.shape in self._fast_shapes:
+            a = actions.astype(np.float64).reshape(self.num_envs)    # the kernel clips and checks finiteness
         else:
-            caller_threads = numba.get_num_threads()
-            numba.set_num_threads(self.num_threads)
-            try:
-                b.step(a, parallel=True)
-            finally:
-                numba.set_num_threads(caller_threads)
+            a = check_action(actions, self.num_envs)
+        to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        try:
+            if self.num_threads == 1 or self.num_envs < self.PARALLEL_FROM:
+                b.step(a, parallel=False)
+            else:
+                caller_threads = numba.get_num_threads()
+                numba.set_num_threads(self.num_threads)
+                try:
+                    b.step(a, parallel=True)
+                finally:
+                    numba.set_num_threads(caller_threads)
+        except ValueError:
+            check_action(actions, self.num_envs)           # the action's own message (no kite moved)
+            raise
         rewards = b.rewards.copy()
         terminated = b.ends != END_NONE
         truncated = b.truncs.copy()
@@ -164,6 +173,9 @@ class TidalKiteVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+_FAST_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))     # actions taken without check_action's copies
 
 
 def check_num_threads(value) -> int:
