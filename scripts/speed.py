@@ -116,8 +116,9 @@ def vector_env(n, threads=1):
 
     def clocked_step(actions, parallel):
         t0 = CLOCK[0]()
-        kernel_step(actions, parallel)
+        ended = kernel_step(actions, parallel)
         clock[0] += CLOCK[0]() - t0
+        return ended
 
     batch.step = clocked_step
     action = np.full((n, 1), ACTION, np.float32)
@@ -168,8 +169,9 @@ for line in sys.stdin:
         clock, kernel_step = [0.0], batch.step
         def clocked_step(actions, parallel, kernel_step=kernel_step, clock=clock):
             t0 = clock_now()
-            kernel_step(actions, parallel)
+            ended = kernel_step(actions, parallel)
             clock[0] += clock_now() - t0
+            return ended
         batch.step = clocked_step
         action = np.full((n, 1), float(rest[0]), np.float32)
         t0 = clock_now()

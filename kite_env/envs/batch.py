@@ -303,6 +303,7 @@ class KiteBatch:
         self.rewards = np.zeros(n)
         self.ends = np.zeros(n, dtype=np.int64)
         self.truncs = np.zeros(n, dtype=np.bool_)
+        self._no_reasons = np.full(n, "", dtype=object)      # the end reasons of a step where none ended
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
 
@@ -491,18 +492,21 @@ class KiteBatch:
                                  self.site_arrays, self.ep, self.work[i], self.aux[i], self.obs[i], self.info_buf[i])
 
     # --- stepping -------------------------------------------------------------------------------
-    def step(self, actions: np.ndarray, parallel: bool) -> None:
+    def step(self, actions: np.ndarray, parallel: bool) -> int:
         """Advance every kite one control period with its rudder command, ``actions (n,)`` float64 in
-        [-1, 1] (the kernels clip); a ``ValueError`` names a wrong shape or a non-finite command
-        (the kernel checks them all before any kite moves)."""
+        [-1, 1] (the kernels clip); returns how many kites' episodes ended (terminated or
+        truncated). A ``ValueError`` names a wrong shape or a non-finite command (the kernel checks
+        them all before any kite moves)."""
         if not (type(actions) is np.ndarray and actions.dtype == np.float64 and actions.shape == (self.n,)):
             raise ValueError(f"actions: expected a float64 array of shape ({self.n},), got "
                              f"{getattr(actions, 'dtype', type(actions).__name__)} {np.shape(actions)}")
         kernel = env_step_parallel if parallel else env_step_serial
-        if kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
-                  self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs) >= 0:
+        ended = kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
+                       self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+        if ended < 0:
             raise ValueError(f"actions: must be finite, got non-finite commands for kites "
                              f"{np.flatnonzero(~np.isfinite(actions)).tolist()}")
+        return ended
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""
@@ -513,22 +517,25 @@ class KiteBatch:
     def info(self, i: int) -> dict[str, Any]:
         """The info of kite ``i`` (python scalars), from the row the kernel wrote."""
         row = self.info_buf[i].tolist()
-        out = dict(zip(INFO_KEYS, row, strict=False))
+        out = dict(zip(_ROW_KEYS, row, strict=True))             # the row in the layout's order
         out["hydro_envelope_exceeded"] = row[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
-        out.update(zip(REWARD_KEYS, row[I_REWARDS_START:I_REWARDS_END], strict=True))
-        out["power_reference_w"] = row[I_POWER_REFERENCE_W]
         out["termination_reason"] = END_REASONS[self.ends[i]]
         out["truncation_reason"] = TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
         return out
 
-    def infos(self) -> dict[str, np.ndarray]:
+    def infos(self, any_ended: bool = True) -> dict[str, np.ndarray]:
         """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
-        copy of the rows the kernel wrote (no array is shared with the batch)."""
+        copy of the rows the kernel wrote (no array is shared with the batch). ``any_ended``
+        False: no kite's episode has ended (every end reason is ``""``, not looked up)."""
         columns = self.info_buf.T.copy()               # a key's values contiguous
         out = dict(zip(_ROW_KEYS, columns, strict=True))          # the rows in the layout's order
         out["hydro_envelope_exceeded"] = columns[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
-        out["termination_reason"] = _END_REASONS[self.ends]
-        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).view(np.uint8)]
+        if any_ended:
+            out["termination_reason"] = _END_REASONS[self.ends]
+            out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).view(np.uint8)]
+        else:
+            out["termination_reason"] = self._no_reasons.copy()
+            out["truncation_reason"] = self._no_reasons.copy()
         out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
         return out
 

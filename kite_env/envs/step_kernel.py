@@ -409,15 +409,16 @@ def first_non_finite(actions):
 @njit(**JIT)
 def env_step_serial(actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                     info, rewards, ends, truncs):
-    """Every kite of a batch one control period on this thread; returns -1, or (nothing stepped)
-    the index of the first non-finite command."""
+    """Every kite of a batch one control period on this thread. Returns how many kites' episodes
+    ended (terminated or truncated), or ``-1 - i`` for a non-finite command of kite ``i``, when no
+    kite has moved."""
     bad = first_non_finite(actions)
     if bad >= 0:
-        return bad
+        return -1 - bad
     for i in range(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
-    return -1
+    return _ended(ends, truncs)
 
 
 @njit(**JIT_PARALLEL)
@@ -426,11 +427,22 @@ def env_step_parallel(actions, kites, prm, surface, rows, modes, site, ep, work,
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
     bad = first_non_finite(actions)
     if bad >= 0:
-        return bad
+        return -1 - bad
     for i in prange(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
-    return -1
+    return _ended(ends, truncs)
+
+
+@njit(**JIT)
+def _ended(ends, truncs):
+    """How many kites' episodes ended in the step: what the env's Python needs to know to skip
+    the resets and the end reasons when none did."""
+    count = 0
+    for i in range(ends.shape[0]):
+        if ends[i] != END_NONE or truncs[i]:
+            count += 1
+    return count
 
 
 @njit(**JIT)

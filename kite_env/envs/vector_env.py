@@ -60,6 +60,7 @@ class TidalKiteVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._pending = False               # any of _needs_reset (kept as a bool: a step where none ended is the rule)
         self._fast_shapes = ((self.num_envs, 1), (self.num_envs,))
         self._ready = False
 
@@ -97,6 +98,7 @@ class TidalKiteVectorEnv(VectorEnv):
                 self._rngs[i], _ = seeding.np_random(seeds[i])
             self.batch.reset_kite(int(i), self._rngs[i], options)
         self._needs_reset[mask] = False
+        self._pending = bool(self._needs_reset.any())
         self._ready = all(f is not None for f in self.batch.flows)
         return self.batch.obs.copy(), self.batch.infos()
 
@@ -104,7 +106,8 @@ class TidalKiteVectorEnv(VectorEnv):
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
         b = self.batch
-        if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._pending:
             check_action(actions, self.num_envs)           # a bad action is named first
             raise gym.error.ResetNeeded(f"autoreset_mode DISABLED: kites {np.flatnonzero(self._needs_reset).tolist()} "
                                         "ended; reset them with reset(options={'reset_mask': mask}) first")
@@ -112,15 +115,14 @@ class TidalKiteVectorEnv(VectorEnv):
             a = actions.astype(np.float64).reshape(self.num_envs)    # the kernel clips and checks finiteness
         else:
             a = check_action(actions, self.num_envs)
-        to_reset = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         try:
             if self.num_threads == 1 or self.num_envs < self.PARALLEL_FROM:
-                b.step(a, parallel=False)
+                ended = b.step(a, parallel=False)
             else:
                 caller_threads = numba.get_num_threads()
                 numba.set_num_threads(self.num_threads)
                 try:
-                    b.step(a, parallel=True)
+                    ended = b.step(a, parallel=True)
                 finally:
                     numba.set_num_threads(caller_threads)
         except ValueError:
@@ -129,35 +131,40 @@ class TidalKiteVectorEnv(VectorEnv):
         rewards = b.rewards.copy()
         terminated = b.ends != END_NONE
         truncated = b.truncs.copy()
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            if to_reset.any():
-                reset_idx = np.flatnonzero(to_reset)
-                for i in reset_idx:
-                    b.reset_kite(int(i), self._rngs[i])
-                rewards[reset_idx] = 0.0
-                terminated[reset_idx] = False
-                truncated[reset_idx] = False
+        if mode == AutoresetMode.NEXT_STEP and self._pending:
+            # the kites that ended at the last step start their next episode at this one
+            reset_idx = np.flatnonzero(self._needs_reset)
+            for i in reset_idx:
+                b.reset_kite(int(i), self._rngs[i])
+            rewards[reset_idx] = 0.0
+            terminated[reset_idx] = False
+            truncated[reset_idx] = False
             infos = b.infos()
-            self._needs_reset = terminated | truncated
-        elif self.autoreset_mode == AutoresetMode.SAME_STEP:
+            self._set_needs_reset(terminated | truncated)
+        elif mode == AutoresetMode.SAME_STEP and ended:
             infos = b.infos()
-            ended = np.flatnonzero(terminated | truncated)
-            if ended.size:
-                final_obs = np.full(self.num_envs, None, dtype=object)
-                for i in ended:
-                    final_obs[i] = b.obs[i].copy()
-                final_info = infos                 # fresh arrays: the resets below write only the batch
-                mask = np.zeros(self.num_envs, dtype=np.bool_)
-                mask[ended] = True
-                for i in ended:
-                    b.reset_kite(int(i), self._rngs[i])
-                infos = b.infos()
-                infos.update({"final_obs": final_obs, "_final_obs": mask, "final_info": final_info,
-                              "_final_info": mask})
+            ended_idx = np.flatnonzero(terminated | truncated)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in ended_idx:
+                final_obs[i] = b.obs[i].copy()
+            final_info = infos                 # fresh arrays: the resets below write only the batch
+            mask = np.zeros(self.num_envs, dtype=np.bool_)
+            mask[ended_idx] = True
+            for i in ended_idx:
+                b.reset_kite(int(i), self._rngs[i])
+            infos = b.infos()
+            infos.update({"final_obs": final_obs, "_final_obs": mask, "final_info": final_info,
+                          "_final_info": mask})
         else:
-            infos = b.infos()
-            self._needs_reset = terminated | truncated
+            infos = b.infos(any_ended=ended > 0)
+            if ended and mode != AutoresetMode.SAME_STEP:
+                self._set_needs_reset(terminated | truncated)
         return b.obs.copy(), rewards, terminated, truncated, infos
+
+    def _set_needs_reset(self, mask: np.ndarray) -> None:
+        """The kites whose episodes ended (reset at the next step, or by the caller), and whether any did."""
+        self._needs_reset = mask
+        self._pending = bool(mask.any())
 
     def render(self):
         """A tuple of one ``rgb_array`` frame per kite (gymnasium's convention for vector envs)."""
