@@ -304,6 +304,7 @@ class KiteBatch:
         self.ends = np.zeros(n, dtype=np.int64)
         self.truncs = np.zeros(n, dtype=np.bool_)
         self._no_reasons = np.full(n, "", dtype=object)      # the end reasons of a step where none ended
+        self._all_true = np.ones(n, dtype=np.bool_)          # the infos' masks (copied: np.ones costs more)
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
 
@@ -497,7 +498,7 @@ class KiteBatch:
         [-1, 1] (the kernels clip); returns how many kites' episodes ended (terminated or
         truncated). A ``ValueError`` names a wrong shape or a non-finite command (the kernel checks
         them all before any kite moves)."""
-        if not (type(actions) is np.ndarray and actions.dtype == np.float64 and actions.shape == (self.n,)):
+        if not (type(actions) is np.ndarray and actions.dtype == _FLOAT64 and actions.shape == (self.n,)):
             raise ValueError(f"actions: expected a float64 array of shape ({self.n},), got "
                              f"{getattr(actions, 'dtype', type(actions).__name__)} {np.shape(actions)}")
         kernel = env_step_parallel if parallel else env_step_serial
@@ -536,7 +537,7 @@ class KiteBatch:
         else:
             out["termination_reason"] = self._no_reasons.copy()
             out["truncation_reason"] = self._no_reasons.copy()
-        out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
+        out.update(dict.fromkeys(_INFO_MASK_KEYS, self._all_true.copy()))
         return out
 
     def copy_config(self) -> dict[str, Any]:
@@ -544,6 +545,7 @@ class KiteBatch:
 
 
 _ROW_KEYS = INFO.names                # the info's keys of the kernel's rows, in their order (one float each)
+_FLOAT64 = np.dtype(np.float64)
 _END_REASONS = np.array(END_REASONS, dtype=object)
 _TRUNCATION_REASONS = np.array(["", TRUNCATION_REASON], dtype=object)
 _INFO_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_KEYS, "hydro_envelope_exceeded", *REWARD_KEYS,

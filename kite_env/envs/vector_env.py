@@ -107,7 +107,7 @@ class TidalKiteVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("call reset() before step()")
         b = self.batch
         mode = self.autoreset_mode
-        if mode == AutoresetMode.DISABLED and self._pending:
+        if mode is AutoresetMode.DISABLED and self._pending:
             check_action(actions, self.num_envs)           # a bad action is named first
             raise gym.error.ResetNeeded(f"autoreset_mode DISABLED: kites {np.flatnonzero(self._needs_reset).tolist()} "
                                         "ended; reset them with reset(options={'reset_mask': mask}) first")
@@ -131,7 +131,7 @@ class TidalKiteVectorEnv(VectorEnv):
         rewards = b.rewards.copy()
         terminated = b.ends != END_NONE
         truncated = b.truncs.copy()
-        if mode == AutoresetMode.NEXT_STEP and self._pending:
+        if mode is AutoresetMode.NEXT_STEP and self._pending:
             # the kites that ended at the last step start their next episode at this one
             reset_idx = np.flatnonzero(self._needs_reset)
             for i in reset_idx:
@@ -141,7 +141,7 @@ class TidalKiteVectorEnv(VectorEnv):
             truncated[reset_idx] = False
             infos = b.infos()
             self._set_needs_reset(terminated | truncated)
-        elif mode == AutoresetMode.SAME_STEP and ended:
+        elif mode is AutoresetMode.SAME_STEP and ended:
             infos = b.infos()
             ended_idx = np.flatnonzero(terminated | truncated)
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -157,7 +157,7 @@ class TidalKiteVectorEnv(VectorEnv):
                           "_final_info": mask})
         else:
             infos = b.infos(any_ended=ended > 0)
-            if ended and mode != AutoresetMode.SAME_STEP:
+            if ended and mode is not AutoresetMode.SAME_STEP:
                 self._set_needs_reset(terminated | truncated)
         return b.obs.copy(), rewards, terminated, truncated, infos
 
