@@ -77,33 +77,69 @@ def min_length_m(cutoff_m: float) -> float:
     return Y_HI_MIN * KE_TIMES_L * cutoff_m / (2.0 * math.pi)
 
 
+BAND_POINTS = 4097                 # the band's table: 4096 equal steps in ln y
+_KNOT_EVERY = 16                   # table points per exact power (BAND_POINTS - 1 a multiple of it)
+
+
 @njit(**JIT)
-def _band_table(y_hi: float, points: int = 4097):
-    """``y`` over the kept band (``points`` geometric steps from ``Y_LO``, as ``np.geomspace``
-    spaces them) and the band's cumulative energy there (0 to 1), by trapezoids in ``ln y``; and the
-    band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``) and ``int E`` itself. Compiled:
-    a reset draws a field's modes from it, and its 4 x 4097 powers and logarithms were most of a
-    reset's time in numpy."""
-    lo, hi = math.log10(Y_LO), math.log10(y_hi)
-    step = (hi - lo) / (points - 1)
-    y = np.empty(points)
-    for i in range(1, points - 1):
-        y[i] = math.pow(10.0, i * step + lo)
-    y[0] = Y_LO
-    y[points - 1] = y_hi
-    cdf = np.empty(points)
+def _band_table(y_hi: float):
+    """``y`` over the kept band (:data:`BAND_POINTS` geometric steps from ``Y_LO``, as
+    ``np.geomspace`` spaces them) and the band's cumulative energy there (0 to 1), by trapezoids in
+    ``ln y``; and the band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``) and ``int E``
+    itself. A reset draws a field's modes from it, so it avoids a library power per point:
+
+    * the steps in ``ln y`` are all ``h``, and ``y`` is the exponential at every
+      ``_KNOT_EVERY``-th point (a knot) times ``exp(k h)`` between (two roundings);
+    * ``E y = y^5 / s^(17/6)`` with ``s = 1 + y^2`` and ``s^(17/6) = s^3 w``, ``w = s^(-1/6)``: the
+      library's power at the knots, between them Newton's division-free steps
+      ``w <- w + w (1 - s w^6) / 6`` from the knots' linear interpolation. The interpolation errs
+      by at most ``d^2 / 8`` times ``|(ln w)'' + (ln w)'^2| <= 1/6 + 1/9`` (derivatives in
+      ``ln y``) over a knot interval ``d = 16 h``: 1.2e-5 for the env's fields (``h`` near 1.2e-3),
+      1.4e-4 for the widest band the flow accepts (``h`` 3.9e-3). Each step takes a relative error
+      ``e`` to ``3.5 e^2``; as many steps as that bound needs to reach rounding (two for the env's
+      fields, three for the widest).
+
+    The table differs from the library's powers and logarithms per point by a few roundings
+    (tests/flow/test_mode_draw.py compares the modes with a numpy construction)."""
+    ln_lo = math.log(Y_LO)
+    h = (math.log(y_hi) - ln_lo) / (BAND_POINTS - 1)
+    knots = (BAND_POINTS - 1) // _KNOT_EVERY
+    step_ratio = np.empty(_KNOT_EVERY)
+    for k in range(_KNOT_EVERY):
+        step_ratio[k] = math.exp(k * h)
+    y = np.empty(BAND_POINTS)
+    w_knot = np.empty(knots + 1)
+    for j in range(knots + 1):
+        y_knot = Y_LO if j == 0 else (y_hi if j == knots else math.exp(ln_lo + j * _KNOT_EVERY * h))
+        y[j * _KNOT_EVERY] = y_knot
+        w_knot[j] = math.pow(1.0 + y_knot * y_knot, -1.0 / 6.0)
+    newton_steps, guess_error = 0, 0.035 * (_KNOT_EVERY * h) ** 2
+    while guess_error > 1e-17:
+        newton_steps, guess_error = newton_steps + 1, 3.5 * guess_error * guess_error
+    e_log = np.empty(BAND_POINTS)             # E dk = E y d(ln y)
+    e_over_y = np.empty(BAND_POINTS)          # E dk / k
+    for j in range(knots + 1):
+        y_knot, w_lo, w_hi = y[j * _KNOT_EVERY], w_knot[j], w_knot[min(j + 1, knots)]
+        for k in range(_KNOT_EVERY if j < knots else 1):
+            i = j * _KNOT_EVERY + k
+            y_i = y_knot * step_ratio[k]          # step_ratio[0] is 1: the knot itself
+            y[i] = y_i
+            y2 = y_i * y_i
+            s = 1.0 + y2
+            w = w_lo + (w_hi - w_lo) * (k / _KNOT_EVERY)
+            for _ in range(newton_steps):
+                w2 = w * w
+                w = w + w * (1.0 - s * (w2 * w2 * w2)) / 6.0
+            e_over_y[i] = y2 * y2 / (s * s * s * w)
+            e_log[i] = e_over_y[i] * y_i
+    cdf = np.empty(BAND_POINTS)
     cdf[0] = 0.0
-    e_log_prev = energy_spectrum_shape(y[0]) * y[0]           # E dk = E y d(ln y)
-    ln_prev = math.log(y[0])
     over_k = 0.0
-    for i in range(1, points):
-        e_log = energy_spectrum_shape(y[i]) * y[i]
-        ln = math.log(y[i])
-        cdf[i] = cdf[i - 1] + 0.5 * (e_log + e_log_prev) * (ln - ln_prev)
-        over_k += 0.5 * (e_log / y[i] + e_log_prev / y[i - 1]) * (ln - ln_prev)
-        e_log_prev, ln_prev = e_log, ln
-    total = cdf[points - 1]
-    for i in range(points):
+    for i in range(1, BAND_POINTS):
+        cdf[i] = cdf[i - 1] + 0.5 * (e_log[i] + e_log[i - 1]) * h
+        over_k += 0.5 * (e_over_y[i] + e_over_y[i - 1]) * h
+    total = cdf[BAND_POINTS - 1]
+    for i in range(BAND_POINTS):
         cdf[i] = cdf[i] / total
     return y, cdf, over_k / total, total
 

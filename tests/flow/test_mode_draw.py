@@ -1,7 +1,8 @@
 """The compiled draw of the turbulence's modes against the same draw written in numpy array
 operations (the form it had before it was compiled): the same generator, the same draws in the
-same order, the same modes to rounding. The bits are not asserted: numpy's and the compiled
-library's powers and logarithms may round differently on another CPU."""
+same order, the same modes to rounding. The bits are not asserted: the compiled band table takes
+its powers from Newton steps between knots (a few roundings per point from numpy's), and numpy's
+and the compiled library's powers may round differently on another CPU."""
 
 import math
 
@@ -14,6 +15,7 @@ from kite_env.flow.turbulence import (
     KE_TIMES_L,
     MODE_ROWS,
     Y_LO,
+    _band_table,
     band_top,
     draw_modes,
 )
@@ -29,12 +31,21 @@ def anisotropy(axis_rad, power):
     return sum(r**power * np.outer(e, e) for r, e in zip(ANISOTROPY, axes, strict=True))
 
 
+def band_in_numpy(y_hi):
+    """``y``, the unnormalised cumulative energy by trapezoids in ``ln y`` and ``int E / k`` on
+    4097 points, by numpy's powers and logarithms."""
+    y = np.geomspace(Y_LO, y_hi, 4097)
+    e_log = y**4 / (1.0 + y * y) ** (17.0 / 6.0) * y
+    d_ln = np.diff(np.log(y))
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (e_log[1:] + e_log[:-1]) * d_ln)])
+    over_k = np.sum(0.5 * (e_log[1:] / y[1:] + e_log[:-1] / y[:-1]) * d_ln)
+    return y, cdf, over_k
+
+
 def modes_in_numpy(rng, length_m, cutoff_m, axis_rad, n_modes=64):
     """The field's modes by array operations: the band's cumulative energy on 4097 points in
     ``ln y``, rotations from normalised normal quaternions, ``k = A^-1 q``, ``b = A a``."""
-    y = np.geomspace(Y_LO, band_top(length_m, cutoff_m), 4097)
-    e_log = y**4 / (1.0 + y * y) ** (17.0 / 6.0) * y
-    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (e_log[1:] + e_log[:-1]) * np.diff(np.log(y)))])
+    y, cdf, _ = band_in_numpy(band_top(length_m, cutoff_m))
     quat = rng.normal(size=(n_modes // GROUP, 4))
     w, x, yq, z = (quat / np.linalg.norm(quat, axis=1, keepdims=True)).T
     rot = np.stack([np.stack([1 - 2 * (yq * yq + z * z), 2 * (x * yq - w * z), 2 * (x * z + w * yq)], axis=1),
@@ -66,3 +77,18 @@ def test_the_compiled_draw_is_the_numpy_draw(length_m, cutoff_m, axis_rad):
         scale = np.max(np.abs(reference), axis=1, keepdims=True)
         np.testing.assert_allclose(compiled / scale, reference / scale, rtol=0.0, atol=1e-12)
         assert rng_compiled.bit_generator.state == rng_numpy.bit_generator.state
+
+
+@pytest.mark.parametrize(("length_m", "cutoff_m"), [(16.0, 12.0), (5.0, 12.0), (200.0, 3.0), (10000.0, 0.1)])
+def test_the_band_table_is_numpys(length_m, cutoff_m):
+    """The compiled table (powers by Newton steps between knots) against numpy's powers and
+    logarithms, up to the widest band the flow accepts (L = 10 km, cutoff 0.1 m, where the knots'
+    guesses are worst): every point's ``y`` and cumulative energy, the band's ``int E / k`` and
+    its total to 1e-14, some 50 roundings (each side's own rounding is a few per point; one
+    Newton step short leaves 1e-9 at the widest band)."""
+    y_hi = band_top(length_m, cutoff_m)
+    y, cdf, over_k, total = _band_table(y_hi)
+    y_ref, cdf_ref, over_k_ref = band_in_numpy(y_hi)
+    np.testing.assert_allclose(y, y_ref, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cdf, cdf_ref / cdf_ref[-1], rtol=0.0, atol=1e-14)
+    np.testing.assert_allclose([over_k, total], [over_k_ref / cdf_ref[-1], cdf_ref[-1]], rtol=1e-14)
