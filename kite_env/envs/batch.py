@@ -90,6 +90,8 @@ from kite_env.flow.turbulence import MODE_ROWS, N_MODES
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.plant.layout import A_SIZE, STATE, X_QUATERNION
 
+_DRAWN_NAMES = tuple(flow_key for flow_key, _, _ in FLOW_RANGES.values())   # TidalFlow's keywords, in order
+
 
 def has_turbine(design: KiteDesign) -> bool:
     t = design.turbine
@@ -223,6 +225,11 @@ class KiteBatch:
                                             else f[k], lo, hi) for k, (_, lo, hi) in FLOW_RANGES.items()}
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
+        # a scenario's uniform draws in their order (the flow's, the height fraction, the start depth):
+        # one call for all of them gives the same numbers as one call each
+        start = [self.start_depth_range] if self.start_depth_range else []
+        ranges = [*self.flow_ranges.values(), (0.35, 0.55), *start]
+        self._uniform_lo, self._uniform_hi = (np.array(ends, dtype=float) for ends in zip(*ranges, strict=True))
         self.surface_limit, self.seabed_limit, self.margin = depth_limits(self.design, cfg["limits"])
         self.max_twist_turns = check_number("limits.twist_turns", cfg["limits"]["twist_turns"], 0.0, 1000.0,
                                             lo_open=True)
@@ -376,10 +383,10 @@ class KiteBatch:
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {sorted(RESET_OPTIONS)}")
-        r = self.flow_ranges
-        drawn = {FLOW_RANGES[k][0]: float(rng.uniform(*r[k])) for k in FLOW_RANGES}
-        height_fraction = float(rng.uniform(0.35, 0.55))
-        depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
+        uniform = rng.uniform(self._uniform_lo, self._uniform_hi).tolist()
+        drawn = dict(zip(_DRAWN_NAMES, uniform[:len(_DRAWN_NAMES)], strict=True))
+        height_fraction = uniform[len(_DRAWN_NAMES)]
+        depth_draw = uniform[-1] if self.start_depth_range else None
         drawn["seed"] = int(rng.integers(0, 2**31 - 1))
         given = options.get("flow") or {}
         if not isinstance(given, dict):

@@ -89,3 +89,26 @@ def test_only_an_unbroken_stall_of_stall_time_ends_the_episode():
     assert not _steps(env, whole - 1, True)[0]
     ended, info = _steps(env, 1, True)
     assert ended and info["termination_reason"] == "stall"
+
+
+@pytest.mark.parametrize("start_depth_m", [None, [20.0, 40.0]])
+def test_a_scenario_takes_its_draws_one_uniform_each_in_the_documented_order(start_depth_m):
+    """The scenario's draws against one scalar call each on a same-seeded generator, in the order
+    the config lists them (the flow's ranges, the height fraction in [0.35, 0.55], the start depth
+    if drawn, the turbulence's seed): the same flow, start depth and generator state after."""
+    from kite_env.envs.batch import KiteBatch
+    from kite_env.envs.config import FLOW_RANGES
+
+    batch = KiteBatch(1, {"start_depth_m": start_depth_m, "flow": {"turbulence_intensity": [0.0, 0.2]}})
+    for seed in range(5):
+        rng, reference = np.random.default_rng(seed), np.random.default_rng(seed)
+        scenario = batch.draw_scenario(rng)
+        flow_draws = {name: reference.uniform(*batch.flow_ranges[key]) for key, (name, _, _) in FLOW_RANGES.items()}
+        height_fraction = reference.uniform(0.35, 0.55)
+        depth = reference.uniform(*start_depth_m) if start_depth_m else \
+            flow_draws["water_depth_m"] - height_fraction * batch.radius_m
+        flow_seed = int(reference.integers(0, 2**31 - 1))
+        flow = scenario["flow"]
+        assert {name: getattr(flow, name) for name in flow_draws} == flow_draws
+        assert flow.seed == flow_seed and scenario["depth"] == depth
+        assert rng.bit_generator.state == reference.bit_generator.state
