@@ -70,6 +70,7 @@ from kite_env.envs.layout import (
     I_REWARDS_END,
     I_REWARDS_START,
     I_SIZE,
+    INFO,
     INFO_KEYS,
     KITE_STATE,
     KS_NOISE_SEED,
@@ -91,6 +92,8 @@ from kite_env.flow.tidal_flow import F_SITE_INDEX, FLOW_ROW_SIZE, TidalFlow, emp
 from kite_env.flow.turbulence import MODE_ROWS, N_MODES
 from kite_env.plant.kite_plant import FORCE_SOURCES, KitePlant, check_state, initial_state
 from kite_env.plant.layout import A_SIZE, STATE, X_QUATERNION
+
+_DRAWN_NAMES = tuple(flow_key for flow_key, _, _ in FLOW_RANGES.values())   # TidalFlow's keywords, in order
 
 
 def has_turbine(design: KiteDesign) -> bool:
@@ -178,6 +181,7 @@ class KiteBatch:
         self._check_episode()
         self._check_reward()
         # no seabed contact: an episode ends at the seabed limit, above it
+        self.radius_m = self.design.sphere_radius_m        # a property that computes: read once per design
         self.plant = KitePlant(self.design, TidalFlow(speed=0.0),
                                forces=tuple(f for f in FORCE_SOURCES if f != "contact"))
         self.prm = self.plant.prm
@@ -224,6 +228,11 @@ class KiteBatch:
                                             else f[k], lo, hi) for k, (_, lo, hi) in FLOW_RANGES.items()}
         self.start_depth_range = None if cfg["start_depth_m"] is None else \
             _check_range("start_depth_m", cfg["start_depth_m"], 0.0, 1000.0)
+        # a scenario's uniform draws in their order (the flow's, the height fraction, the start depth):
+        # one call for all of them gives the same numbers as one call each
+        start = [self.start_depth_range] if self.start_depth_range else []
+        ranges = [*self.flow_ranges.values(), (0.35, 0.55), *start]
+        self._uniform_lo, self._uniform_hi = (np.array(ends, dtype=float) for ends in zip(*ranges, strict=True))
         self.surface_limit, self.seabed_limit, self.margin = depth_limits(self.design, cfg["limits"])
         self.max_twist_turns = check_number("limits.twist_turns", cfg["limits"]["twist_turns"], 0.0, 1000.0,
                                             lo_open=True)
@@ -240,7 +249,7 @@ class KiteBatch:
         self._glide = glide_figures(self.design) if self.task == "power" else None
         check_number("reward.tension_fraction", rw["tension_fraction"], 0.0, 1.0, hi_open=True)
         check_number("reward.track_sigma_deg", rw["track_sigma_deg"], 0.0, 90.0, lo_open=True)
-        check_path(cfg["path"])
+        self.path_shape = check_path(cfg["path"])
 
     def episode_parameters(self) -> np.ndarray:
         """The episode parameters for the step kernel (layout ``E_*``), with the stall and
@@ -306,6 +315,8 @@ class KiteBatch:
         self.rewards = np.zeros(n)
         self.ends = np.zeros(n, dtype=np.int64)
         self.truncs = np.zeros(n, dtype=np.bool_)
+        self._no_reasons = np.full(n, "", dtype=object)      # the end reasons of a step where none ended
+        self._all_true = np.ones(n, dtype=np.bool_)          # the infos' masks (copied: np.ones costs more)
         self.flows: list[TidalFlow | None] = [None] * n
         self.paths: list[FigureEight | None] = [None] * n
         self.delay = ObservationDelay(n, self.obs_size)
@@ -321,13 +332,11 @@ class KiteBatch:
         if self._site is not None:
             self.site_time_range(self._site)              # checked against the record now
 
-    @property
-    def radius_m(self) -> float:
-        return self.design.sphere_radius_m
-
     def reference_path(self, water_depth_m: float) -> FigureEight:
-        """The reference figure eight of a kite in water of this depth."""
-        return reference_path(self.design, water_depth_m, self.config["limits"], self.config["path"])
+        """The reference figure eight of a kite in water of this depth (:func:`reference_path` with
+        the limits and the path's shape checked at configuration)."""
+        return FigureEight.fitted(self.radius_m, water_depth_m, self.surface_limit, self.seabed_limit, self.margin,
+                                  *self.path_shape)
 
     # --- sites ----------------------------------------------------------------------------------
     def resolve_site(self, spec, field: str):
@@ -380,10 +389,10 @@ class KiteBatch:
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {sorted(RESET_OPTIONS)}")
-        r = self.flow_ranges
-        drawn = {FLOW_RANGES[k][0]: float(rng.uniform(*r[k])) for k in FLOW_RANGES}
-        height_fraction = float(rng.uniform(0.35, 0.55))
-        depth_draw = float(rng.uniform(*self.start_depth_range)) if self.start_depth_range else None
+        uniform = rng.uniform(self._uniform_lo, self._uniform_hi).tolist()
+        drawn = dict(zip(_DRAWN_NAMES, uniform[:len(_DRAWN_NAMES)], strict=True))
+        height_fraction = uniform[len(_DRAWN_NAMES)]
+        depth_draw = uniform[-1] if self.start_depth_range else None
         drawn["seed"] = int(rng.integers(0, 2**31 - 1))
         given = options.get("flow") or {}
         if not isinstance(given, dict):
@@ -406,8 +415,9 @@ class KiteBatch:
         # the frozen turbulence is cut at the kite's span (smaller eddies average out over the wing)
         # and carried by the mean flow at the reference eight's centre, where the kite flies
         water = float(fixed.get("water_depth_m", drawn["water_depth_m"]))
+        path = self.reference_path(water)
         kite_scale = {"turbulence_cutoff_m": self.design.reference_span_m,
-                      "turbulence_height_m": self.centre_height_m(self.reference_path(water))}
+                      "turbulence_height_m": self.centre_height_m(path)}
         flow = TidalFlow.from_config({**drawn, **kite_scale, **fixed})
         water = flow.water_depth_m
         depth = _one_of(options, "start_depth_m", "depth", "reset options")
@@ -417,7 +427,7 @@ class KiteBatch:
             depth = depth_draw
         else:
             depth = water - height_fraction * self.radius_m
-        return {"flow": flow, "depth": depth, "site": site}
+        return {"flow": flow, "depth": depth, "site": site, "path": path}
 
     def centre_height_m(self, path: FigureEight) -> float:
         """Height above the seabed of the centre of a reference figure eight, ``R sin(phi_c)``."""
@@ -462,7 +472,7 @@ class KiteBatch:
         self.modes[i] = modes
         x0 = initial_state(self.design, flow, depth)
         ks = self.kites[i]
-        path = self.reference_path(flow.water_depth_m)
+        path = sc["path"]                   # the eight of the flow's water depth
         ks[:] = 0.0
         ks[KS_PLANT_STATE] = x0
         self.ends[i] = END_NONE
@@ -500,20 +510,23 @@ class KiteBatch:
         self.delay.start(i, int(self.delay.delay_steps[i]), self.obs[i])     # the delayed measurements count from here
 
     # --- stepping -------------------------------------------------------------------------------
-    def step(self, actions: np.ndarray, parallel: bool) -> None:
+    def step(self, actions: np.ndarray, parallel: bool) -> int:
         """Advance every kite one control period with its rudder command, ``actions (n,)`` float64 in
-        [-1, 1] (the kernels clip); a ``ValueError`` names a wrong shape or a non-finite command."""
-        if not (isinstance(actions, np.ndarray) and actions.dtype == np.float64 and actions.shape == (self.n,)):
+        [-1, 1] (the kernels clip); returns how many kites' episodes ended (terminated or
+        truncated). A ``ValueError`` names a wrong shape or a non-finite command (the kernel checks
+        them all before any kite moves)."""
+        if not (type(actions) is np.ndarray and actions.dtype == _FLOAT64 and actions.shape == (self.n,)):
             raise ValueError(f"actions: expected a float64 array of shape ({self.n},), got "
                              f"{getattr(actions, 'dtype', type(actions).__name__)} {np.shape(actions)}")
-        if not np.isfinite(actions).all():
+        kernel = env_step_parallel if parallel else env_step_serial
+        ended = kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
+                       self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
+        if ended < 0:
             raise ValueError(f"actions: must be finite, got non-finite commands for kites "
                              f"{np.flatnonzero(~np.isfinite(actions)).tolist()}")
-        kernel = env_step_parallel if parallel else env_step_serial
-        kernel(actions, self.kites, self.prm, self.surface, self.rows, self.modes, self.site_arrays, self.ep,
-               self.work, self.aux, self.obs, self.info_buf, self.rewards, self.ends, self.truncs)
         if self.delay.active:
             self.delay.delay(self.obs, self.kites[:, KS_STEPS])
+        return ended
 
     def single_step_args(self) -> tuple:
         """Arguments of :func:`kite_env.envs.step_kernel.env_step_single` for kite 0, after the action."""
@@ -524,31 +537,34 @@ class KiteBatch:
     def info(self, i: int) -> dict[str, Any]:
         """The info of kite ``i`` (python scalars), from the row the kernel wrote."""
         row = self.info_buf[i].tolist()
-        out = dict(zip(INFO_KEYS, row, strict=False))
+        out = dict(zip(_ROW_KEYS, row, strict=True))             # the row in the layout's order
         out["hydro_envelope_exceeded"] = row[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
-        out.update(zip(REWARD_KEYS, row[I_REWARDS_START:I_REWARDS_END], strict=True))
-        out["power_reference_w"] = row[I_POWER_REFERENCE_W]
         out["termination_reason"] = END_REASONS[self.ends[i]]
         out["truncation_reason"] = TRUNCATION_REASON if self.truncs[i] and not self.ends[i] else ""
         return out
 
-    def infos(self) -> dict[str, np.ndarray]:
+    def infos(self, any_ended: bool = True) -> dict[str, np.ndarray]:
         """The infos of all kites as arrays, with gymnasium's ``_key`` masks: views of one fresh
-        copy of the rows the kernel wrote (no array is shared with the batch)."""
+        copy of the rows the kernel wrote (no array is shared with the batch). ``any_ended``
+        False: no kite's episode has ended (every end reason is ``""``, not looked up)."""
         columns = self.info_buf.T.copy()               # a key's values contiguous
-        out = dict(zip(INFO_KEYS, columns, strict=False))
+        out = dict(zip(_ROW_KEYS, columns, strict=True))          # the rows in the layout's order
         out["hydro_envelope_exceeded"] = columns[I_HYDRO_ENVELOPE_EXCEEDED] != 0.0
-        out.update(zip(REWARD_KEYS, columns[I_REWARDS_START:I_REWARDS_END], strict=True))
-        out["power_reference_w"] = columns[I_POWER_REFERENCE_W]
-        out["termination_reason"] = _END_REASONS[self.ends]
-        out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).astype(np.intp)]
-        out.update(dict.fromkeys(_INFO_MASK_KEYS, np.ones(self.n, dtype=np.bool_)))
+        if any_ended:
+            out["termination_reason"] = _END_REASONS[self.ends]
+            out["truncation_reason"] = _TRUNCATION_REASONS[(self.truncs & (self.ends == END_NONE)).view(np.uint8)]
+        else:
+            out["termination_reason"] = self._no_reasons.copy()
+            out["truncation_reason"] = self._no_reasons.copy()
+        out.update(dict.fromkeys(_INFO_MASK_KEYS, self._all_true.copy()))
         return out
 
     def copy_config(self) -> dict[str, Any]:
         return copy.deepcopy(self.config)
 
 
+_ROW_KEYS = INFO.names                # the info's keys of the kernel's rows, in their order (one float each)
+_FLOAT64 = np.dtype(np.float64)
 _END_REASONS = np.array(END_REASONS, dtype=object)
 _TRUNCATION_REASONS = np.array(["", TRUNCATION_REASON], dtype=object)
 _INFO_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_KEYS, "hydro_envelope_exceeded", *REWARD_KEYS,

@@ -398,20 +398,51 @@ def _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux
 
 
 @njit(**JIT)
+def first_non_finite(actions):
+    """The index of the first non-finite command, or -1: checked before any kite moves."""
+    for i in range(actions.shape[0]):
+        if not math.isfinite(actions[i]):
+            return i
+    return -1
+
+
+@njit(**JIT)
 def env_step_serial(actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                     info, rewards, ends, truncs):
+    """Every kite of a batch one control period on this thread. Returns how many kites' episodes
+    ended (terminated or truncated), or ``-1 - i`` for a non-finite command of kite ``i``, when no
+    kite has moved."""
+    bad = first_non_finite(actions)
+    if bad >= 0:
+        return -1 - bad
     for i in range(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
+    return _ended(ends, truncs)
 
 
 @njit(**JIT_PARALLEL)
 def env_step_parallel(actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                       info, rewards, ends, truncs):
     """The same loop as :func:`env_step_serial` over threads (numba needs a function of its own)."""
+    bad = first_non_finite(actions)
+    if bad >= 0:
+        return -1 - bad
     for i in prange(kites.shape[0]):
         _step_kite(i, actions, kites, prm, surface, rows, modes, site, ep, work, aux, obs,
                    info, rewards, ends, truncs)
+    return _ended(ends, truncs)
+
+
+@njit(**JIT)
+def _ended(ends, truncs):
+    """How many kites' episodes ended in the step: what the env's Python needs to know to skip
+    the resets and the end reasons when none did."""
+    count = 0
+    for i in range(ends.shape[0]):
+        if ends[i] != END_NONE or truncs[i]:
+            count += 1
+    return count
 
 
 @njit(**JIT)

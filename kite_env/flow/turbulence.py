@@ -59,9 +59,10 @@ _NORMAL_1 = np.array([[1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 
 _NORMAL_2 = np.cross(_TETRAHEDRON, _NORMAL_1)
 
 
+@njit(**JIT)
 def energy_spectrum_shape(y):
-    """von Karman's ``E(k)`` up to a constant, ``y = k / k_e``."""
-    return y**4 / (1.0 + y * y) ** (17.0 / 6.0)
+    """von Karman's ``E(k)`` up to a constant, ``y = k / k_e`` (a number or an array)."""
+    return np.power(y, 4.0) / np.power(1.0 + y * y, 17.0 / 6.0)
 
 
 def band_top(length_m: float, cutoff_m: float) -> float:
@@ -76,15 +77,71 @@ def min_length_m(cutoff_m: float) -> float:
     return Y_HI_MIN * KE_TIMES_L * cutoff_m / (2.0 * math.pi)
 
 
-def _band_table(y_hi: float, points: int = 4097):
-    """``y`` over the kept band and the band's cumulative energy there (0 to 1), by trapezoids in
-    ``ln y``; and the band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``)."""
-    y = np.geomspace(Y_LO, y_hi, points)
-    e_log = energy_spectrum_shape(y) * y               # E dk = E y d(ln y)
-    dln = np.diff(np.log(y))
-    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (e_log[1:] + e_log[:-1]) * dln)])
-    over_k = np.sum(0.5 * (e_log[1:] / y[1:] + e_log[:-1] / y[:-1]) * dln)
-    return y, cdf / cdf[-1], over_k / cdf[-1], cdf[-1]
+BAND_POINTS = 4097                 # the band's table: 4096 equal steps in ln y
+_KNOT_EVERY = 16                   # table points per exact power (BAND_POINTS - 1 a multiple of it)
+
+
+@njit(**JIT)
+def _band_table(y_hi: float):
+    """``y`` over the kept band (:data:`BAND_POINTS` geometric steps from ``Y_LO``, as
+    ``np.geomspace`` spaces them) and the band's cumulative energy there (0 to 1), by trapezoids in
+    ``ln y``; and the band's ``int E / k`` over ``int E`` (in units of ``1 / k_e``) and ``int E``
+    itself. A reset draws a field's modes from it, so it avoids a library power per point:
+
+    * the steps in ``ln y`` are all ``h``, and ``y`` is the exponential at every
+      ``_KNOT_EVERY``-th point (a knot) times ``exp(k h)`` between (two roundings);
+    * ``E y = y^5 / s^(17/6)`` with ``s = 1 + y^2`` and ``s^(17/6) = s^3 w``, ``w = s^(-1/6)``: the
+      library's power at the knots, between them Newton's division-free steps
+      ``w <- w + w (1 - s w^6) / 6`` from the knots' linear interpolation. The interpolation errs
+      by at most ``d^2 / 8`` times ``|(ln w)'' + (ln w)'^2| <= 1/6 + 1/9`` (derivatives in
+      ``ln y``) over a knot interval ``d = 16 h``: 1.2e-5 for the env's fields (``h`` near 1.2e-3),
+      1.4e-4 for the widest band the flow accepts (``h`` 3.9e-3). Each step takes a relative error
+      ``e`` to ``3.5 e^2``; as many steps as that bound needs to reach rounding (two for the env's
+      fields, three for the widest).
+
+    The table differs from the library's powers and logarithms per point by a few roundings
+    (tests/flow/test_mode_draw.py compares the modes with a numpy construction)."""
+    ln_lo = math.log(Y_LO)
+    h = (math.log(y_hi) - ln_lo) / (BAND_POINTS - 1)
+    knots = (BAND_POINTS - 1) // _KNOT_EVERY
+    step_ratio = np.empty(_KNOT_EVERY)
+    for k in range(_KNOT_EVERY):
+        step_ratio[k] = math.exp(k * h)
+    y = np.empty(BAND_POINTS)
+    w_knot = np.empty(knots + 1)
+    for j in range(knots + 1):
+        y_knot = Y_LO if j == 0 else (y_hi if j == knots else math.exp(ln_lo + j * _KNOT_EVERY * h))
+        y[j * _KNOT_EVERY] = y_knot
+        w_knot[j] = math.pow(1.0 + y_knot * y_knot, -1.0 / 6.0)
+    newton_steps, guess_error = 0, 0.035 * (_KNOT_EVERY * h) ** 2
+    while guess_error > 1e-17:
+        newton_steps, guess_error = newton_steps + 1, 3.5 * guess_error * guess_error
+    e_log = np.empty(BAND_POINTS)             # E dk = E y d(ln y)
+    e_over_y = np.empty(BAND_POINTS)          # E dk / k
+    for j in range(knots + 1):
+        y_knot, w_lo, w_hi = y[j * _KNOT_EVERY], w_knot[j], w_knot[min(j + 1, knots)]
+        for k in range(_KNOT_EVERY if j < knots else 1):
+            i = j * _KNOT_EVERY + k
+            y_i = y_knot * step_ratio[k]          # step_ratio[0] is 1: the knot itself
+            y[i] = y_i
+            y2 = y_i * y_i
+            s = 1.0 + y2
+            w = w_lo + (w_hi - w_lo) * (k / _KNOT_EVERY)
+            for _ in range(newton_steps):
+                w2 = w * w
+                w = w + w * (1.0 - s * (w2 * w2 * w2)) / 6.0
+            e_over_y[i] = y2 * y2 / (s * s * s * w)
+            e_log[i] = e_over_y[i] * y_i
+    cdf = np.empty(BAND_POINTS)
+    cdf[0] = 0.0
+    over_k = 0.0
+    for i in range(1, BAND_POINTS):
+        cdf[i] = cdf[i - 1] + 0.5 * (e_log[i] + e_log[i - 1]) * h
+        over_k += 0.5 * (e_over_y[i] + e_over_y[i - 1]) * h
+    total = cdf[BAND_POINTS - 1]
+    for i in range(BAND_POINTS):
+        cdf[i] = cdf[i] / total
+    return y, cdf, over_k / total, total
 
 
 _FULL_VARIANCE = 0.5 * math.gamma(2.5) * math.gamma(1.0 / 3.0) / math.gamma(17.0 / 6.0)   # int_0^inf E dy
@@ -102,58 +159,86 @@ def kept_band(length_m: float, cutoff_m: float) -> dict:
             "integral_length_m": 0.75 * math.pi * over_k / k_e}
 
 
+@njit(**JIT)
 def anisotropy_matrix(axis_rad: float, power: float = 1.0) -> np.ndarray:
     """``A^power``, ``A`` the standard deviations ``ANISOTROPY`` along the horizontal axis at
-    ``axis_rad`` (from north towards east), across it and down, as a symmetric NED matrix."""
+    ``axis_rad`` (from north towards east), across it and down, as a symmetric NED matrix: the sum
+    of ``r^power e e^T`` over the three axes."""
     c, s = math.cos(axis_rad), math.sin(axis_rad)
-    lon, lat = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
-    down = np.array([0.0, 0.0, 1.0])
-    return sum(r**power * np.outer(e, e) for r, e in zip(ANISOTROPY, (lon, lat, down), strict=True))
-
-
-def _rotations(quaternions: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(m, 3, 3)`` of ``(m, 4)`` quaternions (normalised here: from normal
-    draws they are uniform rotations)."""
-    w, x, y, z = (quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)).T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)], axis=1)
-
-
-def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """``matrix @ vectors`` for a (3, 3) matrix and (3, n) vectors, summed elementwise (no BLAS,
-    whose last bits differ by CPU)."""
-    return np.sum(matrix[:, :, None] * vectors[None, :, :], axis=1)
+    axes = ((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0))      # longitudinal, lateral, down
+    out = np.zeros((3, 3))
+    for k in range(3):
+        r = math.pow(ANISOTROPY[k], power)
+        e = axes[k]
+        for i in range(3):
+            for j in range(3):
+                out[i, j] += r * (e[i] * e[j])
+    return out
 
 
 def draw_modes(rng: np.random.Generator, length_m: float, cutoff_m: float, axis_rad: float,
                n_modes: int = N_MODES) -> np.ndarray:
     """``(MODE_ROWS, n_modes)`` modes of a field of unit longitudinal standard deviation with
     integral length ``length_m`` (von Karman's), shortest wavelength ``cutoff_m`` and the
-    anisotropy's axis at ``axis_rad``; every draw from ``rng``."""
+    anisotropy's axis at ``axis_rad``; every draw from ``rng``: one rotation per group (four
+    normals), then a band quantile, an angle on the circle and a phase per mode."""
     if n_modes % GROUP:
         raise ValueError(f"turbulence n_modes: {n_modes} must be a multiple of {GROUP}")
     if length_m < min_length_m(cutoff_m):
         raise ValueError(f"turbulence length_m: {length_m} m is too short for the cutoff {cutoff_m} m "
                          f"(at least {min_length_m(cutoff_m):.4g} m)")
-    y_table, cdf_table, _, _ = _band_table(band_top(length_m, cutoff_m))
-    groups = n_modes // GROUP
-    rotation = np.repeat(_rotations(rng.normal(size=(groups, 4))), GROUP, axis=0)      # (n, 3, 3)
+    quaternions = rng.normal(size=(n_modes // GROUP, 4))
     u = rng.random((3, n_modes))                      # band quantile, angle on the circle, phase
-    q = np.interp((np.arange(n_modes) + u[0]) / n_modes, cdf_table, y_table) * (KE_TIMES_L / length_m)
-    vertex = np.arange(n_modes) % GROUP
-
-    def turned(vectors):
-        return np.sum(rotation * vectors[vertex][:, None, :], axis=2).T                 # (3, n)
-
     psi = 2.0 * math.pi * u[1]
-    q_ned = q * (np.cos(psi) * turned(_NORMAL_1) + np.sin(psi) * turned(_NORMAL_2))
-    a_ned = math.sqrt(6.0 / n_modes) * turned(_TETRAHEDRON)      # 1/2 sum a a^T = I
-    modes = np.empty((MODE_ROWS, n_modes))
-    modes[0:3] = _apply(anisotropy_matrix(axis_rad, -1.0), q_ned)      # k = A^-1 q
-    modes[3] = 2.0 * math.pi * u[2]
-    modes[4:7] = _apply(anisotropy_matrix(axis_rad), a_ned)           # b = A a
+    # numpy's sine and cosine, not the compiled library's: the same bits as before they were compiled
+    return _modes_from_draws(quaternions, u, np.cos(psi), np.sin(psi), band_top(length_m, cutoff_m),
+                             KE_TIMES_L / length_m, anisotropy_matrix(axis_rad, -1.0), anisotropy_matrix(axis_rad))
+
+
+@njit(**JIT_INLINE)
+def _turned(rotation_row, vector):
+    """One component of a rotated vector, summed left to right."""
+    return (rotation_row[0] * vector[0] + rotation_row[1] * vector[1]) + rotation_row[2] * vector[2]
+
+
+@njit(**JIT)
+def _modes_from_draws(quaternions, u, cos_psi, sin_psi, y_hi, k_e, a_inverse, a):
+    """The modes of :func:`draw_modes` from its draws: ``q_n`` from the band's quantiles along the
+    circle normal to ``a_n``, both turned by their group's rotation, then ``k = A^-1 q``,
+    ``b = A a``; ``y_hi`` the band's top over ``k_e`` (rad/m). Sums run left to right, as numpy's
+    over three or four terms do."""
+    n = u.shape[1]
+    y_table, cdf_table, _, _ = _band_table(y_hi)
+    quantiles = np.empty(n)
+    for m in range(n):
+        quantiles[m] = (m + u[0, m]) / n
+    q = np.interp(quantiles, cdf_table, y_table) * k_e
+    amplitude = math.sqrt(6.0 / n)                    # 1/2 sum a a^T = I
+    modes = np.empty((MODE_ROWS, n))
+    rotation = np.empty((3, 3))
+    q_ned = np.empty(3)
+    a_ned = np.empty(3)
+    for g in range(n // GROUP):
+        w, x, y, z = quaternions[g]
+        norm = math.sqrt(((w * w + x * x) + y * y) + z * z)     # normalised: a uniform rotation
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        rotation[0, 0], rotation[0, 1] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z)
+        rotation[0, 2], rotation[1, 0] = 2 * (x * z + w * y), 2 * (x * y + w * z)
+        rotation[1, 1], rotation[1, 2] = 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+        rotation[2, 0], rotation[2, 1] = 2 * (x * z - w * y), 2 * (y * z + w * x)
+        rotation[2, 2] = 1 - 2 * (x * x + y * y)
+        for v in range(GROUP):
+            m = GROUP * g + v
+            for r in range(3):
+                n1 = _turned(rotation[r], _NORMAL_1[v])
+                n2 = _turned(rotation[r], _NORMAL_2[v])
+                d = _turned(rotation[r], _TETRAHEDRON[v])
+                q_ned[r] = q[m] * (cos_psi[m] * n1 + sin_psi[m] * n2)
+                a_ned[r] = amplitude * d
+            for r in range(3):
+                modes[r, m] = (a_inverse[r, 0] * q_ned[0] + a_inverse[r, 1] * q_ned[1]) + a_inverse[r, 2] * q_ned[2]
+                modes[4 + r, m] = (a[r, 0] * a_ned[0] + a[r, 1] * a_ned[1]) + a[r, 2] * a_ned[2]
+            modes[3, m] = 2.0 * math.pi * u[2, m]
     return modes
 
 
