@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from kite_env._numba import JIT_BORROW, JIT_INLINE
+from kite_env._numba import JIT, JIT_BORROW, JIT_INLINE
 from kite_env._numba.simd import dot_3x2, fma
 
 N_MODES = 64                       # 16 groups of four (each group's covariance is isotropic)
