@@ -50,18 +50,39 @@ def label(spec: str) -> str:
     return path.parent.name if path.name == "model.zip" else path.stem
 
 
+def distinct_labels(specs: list[str]) -> list[str]:
+    """:func:`label` of each agent, with its parent folder's name before it where two would share
+    one (``runs/s0/best`` and ``runs/s1/best`` are ``s0-best`` and ``s1-best``): each agent's
+    results folder and column are its own. The same agent twice is refused."""
+    names = [label(spec) for spec in specs]
+    names = [f"{_labelled_path(spec).resolve().parent.name}-{name}"
+             if names.count(name) > 1 and Path(spec).exists() else name
+             for spec, name in zip(specs, names, strict=True)]
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise SystemExit(f"--compare: each agent once, got {', '.join(repeated)} more than once")
+    return names
+
+
+def _labelled_path(spec: str) -> Path:
+    """The path :func:`label` names: a ``model.zip``'s folder, else the path itself."""
+    path = Path(spec)
+    return path.parent if path.name == "model.zip" else path
+
+
 def run(spec: str, suite: str) -> list[dict]:
     factory = agent_factory(spec)
     return [run_episode(factory, sc, keep_trajectory=True)
             for sc in tqdm(load_suite(suite), desc=f"{label(spec)} on {suite}", unit="scenario")]
 
 
-def benchmark(spec: str, suite: str, out: Path) -> dict:
+def benchmark(spec: str, suite: str, out: Path, name: str | None = None) -> dict:
     """Fly one agent on the suite, print its table and write its results into ``out``; returns the
-    aggregate."""
+    aggregate. ``name`` labels it (default :func:`label`)."""
+    name = name or label(spec)
     results = run(spec, suite)
-    write(results, out, f"{label(spec)} on {suite}")
-    print(f"\n## {label(spec)} on {suite}\n")
+    write(results, out, f"{name} on {suite}")
+    print(f"\n## {name} on {suite}\n")
     print(table(results))
     print(f"\nwrote {out}/ (results.csv, results.json, trajectories.png, power_tension.png)")
     return aggregate(results)
@@ -69,7 +90,8 @@ def benchmark(spec: str, suite: str, out: Path) -> dict:
 
 def compare(specs: list[str], suite: str, out_root: Path) -> dict[str, dict]:
     """Each agent on the suite into ``out_root/<agent>_<suite>/``, and the comparison table."""
-    named = {label(spec): benchmark(spec, suite, out_root / f"{label(spec)}_{Path(suite).stem}") for spec in specs}
+    named = {name: benchmark(spec, suite, out_root / f"{name}_{Path(suite).stem}", name)
+             for name, spec in zip(distinct_labels(specs), specs, strict=True)}
     out_root.mkdir(parents=True, exist_ok=True)
     text = f"## aggregate over {suite}\n\n{aggregate_table(named)}\n"
     (out_root / "comparison.md").write_text(text)

@@ -286,6 +286,20 @@ def test_benchmark_writes_into_out_and_compare_beside_it(tmp_path):
     assert {p.name for p in (tmp_path / "two").iterdir()} == {"baseline_tiny", "constant_tiny", "comparison.md"}
 
 
+def test_compared_agents_of_the_same_folder_name_keep_their_own_results(tmp_path):
+    """Two runs' best models (``s0/best``, ``s1/best``) once wrote into one results folder and one
+    column, the second over the first."""
+    from agents.cli import benchmark
+    for run in ("s0", "s1"):
+        (tmp_path / run / "best").mkdir(parents=True)
+        (tmp_path / run / "best" / "model.zip").write_bytes(b"")
+    s0, s1 = str(tmp_path / "s0" / "best"), str(tmp_path / "s1" / "best" / "model.zip")
+    assert benchmark.distinct_labels(["baseline", s0, s1]) == ["baseline", "s0-best", "s1-best"]
+    assert benchmark.distinct_labels([s0]) == ["best"]
+    with pytest.raises(SystemExit, match="each agent once, got baseline"):
+        benchmark.distinct_labels(["baseline", "baseline"])
+
+
 def test_rated_speed_is_where_the_turbine_makes_its_rated_power():
     from agents.controllers.baseline import rated_speed_m_s
 
