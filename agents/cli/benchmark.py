@@ -40,14 +40,18 @@ def agent_factory(spec: str):
         raise SystemExit(f"--agent: {e}") from None
 
 
+def _labelled_path(spec: str) -> Path:
+    """The path :func:`label` names: a ``model.zip``'s folder, else the path itself."""
+    path = Path(spec)
+    return path.parent if path.name == "model.zip" else path
+
+
 def label(spec: str) -> str:
     """A name for an agent: a built-in's name, a model's folder (``model.zip``) or file stem."""
-    path = Path(spec)
-    if spec in BUILT_IN_AGENTS or not path.exists():
+    if spec in BUILT_IN_AGENTS or not Path(spec).exists():
         return spec
-    if path.is_dir():
-        return path.name
-    return path.parent.name if path.name == "model.zip" else path.stem
+    path = _labelled_path(spec)
+    return path.name if path.is_dir() else path.stem
 
 
 def distinct_labels(specs: list[str]) -> list[str]:
@@ -62,12 +66,6 @@ def distinct_labels(specs: list[str]) -> list[str]:
     if repeated:
         raise SystemExit(f"--compare: each agent once, got {', '.join(repeated)} more than once")
     return names
-
-
-def _labelled_path(spec: str) -> Path:
-    """The path :func:`label` names: a ``model.zip``'s folder, else the path itself."""
-    path = Path(spec)
-    return path.parent if path.name == "model.zip" else path
 
 
 def run(spec: str, suite: str) -> list[dict]:
